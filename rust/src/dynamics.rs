@@ -1,0 +1,476 @@
+//! Full dynamics of Harpy, seed eqs. (energy), (eom_eulerlagrange), (eom_accel) and
+//! (generalized_forces):  M(x) a + h(x) = B_j u_j + B_t u_t + B_g u_g.
+//!
+//! Five mass elements (body; hip and knee of each leg, each a point mass with a local inertia)
+//! form a floating tree with the body on SO(3). The equations are derived by Kane's method with
+//! the generalized speeds ṽ = [ω_B^B, R_Bᵀṗ_B, γ̇_L, γ̇_R, φ̇_hL, φ̇_hR]: for speeds that are not
+//! derivatives of coordinates (ω_B^B) Kane's equations are the Euler–Poincaré equations of the
+//! seed's first line, so h carries ω × ∂L/∂ω and the gravity moment Σ r_Bj × ∂L/∂r_Bj
+//! (docs/model.md shows the correspondence). M is built by the composite-rigid-body rule and
+//! h by one outward pass of bias accelerations and one inward sum of wrenches; both in body
+//! coordinates, then mapped to the layout of DESIGN.md with T = blockdiag(I, R_Bᵀ, I):
+//! M = Tᵀ M̃ T, h = Tᵀ h̃ (the classical acceleration of p_B in body coordinates is R_Bᵀ p̈_B).
+//! The knee angles carry no mass: their rows read φ̈_k = u_k.
+
+use crate::error::{HarpyError, Result};
+use crate::ground::{self, ContactPoint};
+use crate::kinematics::{Chain, Geometry, Kinematics, LEFT, RIGHT, generalized_force, point_velocity_body};
+use crate::params::Params;
+use crate::so3::hat;
+use crate::state::{GAMMA, NA, PHI_H, PHI_K, State};
+use crate::terrain::Terrain;
+use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, Vector3};
+
+pub type Mat10 = SMatrix<f64, 10, 10>;
+pub type Vec10 = SVector<f64, 10>;
+pub type Mat12 = SMatrix<f64, 12, 12>;
+pub type Vec12 = SVector<f64, 12>;
+
+/// Inputs held over a step: joint torques/knee accelerations and thruster forces.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Inputs {
+    /// [τ_PL, τ_PR, τ_HL, τ_HR] N·m, [φ̈_kL, φ̈_kR] rad/s².
+    pub joint: [f64; 6],
+    /// Thruster forces f_TL, f_TR, inertial, N.
+    pub thrust: [Vector3<f64>; 2],
+}
+
+/// Extra forces on the body (pushes), inertial, applied at a body-frame point.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BodyForce {
+    pub force: Vector3<f64>,
+    /// Application point relative to p_B, body frame.
+    pub point: Vector3<f64>,
+}
+
+/// Composite of point masses with rotational inertias, about the origin p_B (body coords):
+/// mass m, first moment h = Σ m c, rotational inertia J = Σ (I_c + m([c]ᵀ[c]) ).
+#[derive(Debug, Clone, Copy)]
+struct Composite {
+    m: f64,
+    h: Vector3<f64>,
+    j: Matrix3<f64>,
+}
+
+impl Composite {
+    fn point(m: f64, c: &Vector3<f64>, i_c: &Matrix3<f64>) -> Self {
+        let cx = hat(c);
+        Composite { m, h: c * m, j: i_c - cx * cx * m }
+    }
+
+    fn add(&self, o: &Composite) -> Self {
+        Composite { m: self.m + o.m, h: self.h + o.h, j: self.j + o.j }
+    }
+
+    /// Spatial momentum (τ about origin, f) of the composite moving with twist (ω, v).
+    #[inline]
+    fn momentum(&self, w: &Vector3<f64>, v: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        (self.j * w + self.h.cross(v), v * self.m + w.cross(&self.h))
+    }
+}
+
+/// Per-evaluation quantities shared by M and h.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame {
+    pub kin: Kinematics,
+    /// Hip/knee inertias rotated into body coordinates.
+    i_h: [Matrix3<f64>; 2],
+    i_k: [Matrix3<f64>; 2],
+}
+
+/// Result of one forward-dynamics evaluation.
+#[derive(Debug, Clone, Copy)]
+pub struct ForwardResult {
+    pub accel: Vec12,
+    /// Ground forces used, inertial [f_FL, f_FR].
+    pub ground: [Vector3<f64>; 2],
+}
+
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub params: Params,
+    pub geo: Geometry,
+    pub terrain: Terrain,
+}
+
+impl Model {
+    pub fn new(params: Params, terrain: Terrain) -> Result<Self> {
+        params.validate()?;
+        terrain.validate()?;
+        Ok(Model { geo: Geometry::new(&params), params, terrain })
+    }
+
+    pub fn frame(&self, x: &State) -> Frame {
+        let kin = Kinematics::new(&self.geo, x);
+        let rot = |r: &Matrix3<f64>, i: &Matrix3<f64>| r * i * r.transpose();
+        Frame {
+            i_h: [rot(&kin.legs[0].rot_pelvis, &self.geo.i_h[0]), rot(&kin.legs[1].rot_pelvis, &self.geo.i_h[1])],
+            i_k: [rot(&kin.legs[0].rot_thigh, &self.geo.i_k[0]), rot(&kin.legs[1].rot_thigh, &self.geo.i_k[1])],
+            kin,
+        }
+    }
+
+    /// M̃ (10×10) in body coordinates, by the composite-rigid-body rule.
+    pub fn mass_matrix_body(&self, fr: &Frame) -> Mat10 {
+        let p = &self.params;
+        let mut m = Mat10::zeros();
+        let mut total = Composite::point(p.m_b, &Vector3::zeros(), &p.i_b);
+        for s in [LEFT, RIGHT] {
+            let leg = &fr.kin.legs[s];
+            let knee = Composite::point(p.m_k, &leg.r_k, &fr.i_k[s]);
+            let pelvis = knee.add(&Composite::point(p.m_h, &leg.r_h, &fr.i_h[s]));
+            total = total.add(&pelvis);
+            // Unit-rate twists at the origin: s = (z, o × z) for an axis z through o.
+            let (wg, vg) = (Vector3::x(), leg.r_p.cross(&Vector3::x()));
+            let (wp, vp) = (leg.z_h, leg.r_h.cross(&leg.z_h));
+            let (tg, fg) = pelvis.momentum(&wg, &vg);
+            let (tp, fp) = knee.momentum(&wp, &vp);
+            let (ig, ip) = (6 + s, 8 + s);
+            for k in 0..3 {
+                m[(k, ig)] = tg[k];
+                m[(3 + k, ig)] = fg[k];
+                m[(k, ip)] = tp[k];
+                m[(3 + k, ip)] = fp[k];
+            }
+            m[(ig, ig)] = wg.dot(&tg) + vg.dot(&fg);
+            m[(ig, ip)] = wg.dot(&tp) + vg.dot(&fp);
+            m[(ip, ip)] = wp.dot(&tp) + vp.dot(&fp);
+        }
+        let hx = hat(&total.h);
+        for i in 0..3 {
+            for j in 0..3 {
+                m[(i, j)] = total.j[(i, j)];
+                m[(i, 3 + j)] = hx[(i, j)];
+            }
+            m[(3 + i, 3 + i)] = total.m;
+        }
+        // Fill the lower triangle from the upper.
+        for i in 0..10 {
+            for j in (i + 1)..10 {
+                m[(j, i)] = m[(i, j)];
+            }
+        }
+        m
+    }
+
+    /// h̃ (10) in body coordinates: velocity-product and gravity terms (Kane / Euler–Poincaré).
+    pub fn bias_body(&self, x: &State, fr: &Frame) -> Vec10 {
+        let p = &self.params;
+        let w = x.w;
+        let g_b = x.r.transpose() * Vector3::new(0.0, 0.0, -p.g);
+        let mut h = Vec10::zeros();
+        // Body: gyroscopic moment and weight.
+        let mut tau = w.cross(&(p.i_b * w));
+        let mut force = -g_b * p.m_b;
+        for s in [LEFT, RIGHT] {
+            let leg = &fr.kin.legs[s];
+            let gd = x.qd[GAMMA[s]];
+            let pd = x.qd[PHI_H[s]];
+            // Outward pass: angular velocities and bias accelerations (a = 0 input).
+            let w_h = w + Vector3::x() * gd;
+            let al_h = w.cross(&Vector3::x()) * gd;
+            let w_k = w_h + leg.z_h * pd;
+            let al_k = al_h + w_h.cross(&leg.z_h) * pd;
+            let d1 = leg.r_h - leg.r_p;
+            let d2 = leg.r_k - leg.r_h;
+            let a_p = w.cross(&w.cross(&leg.r_p));
+            let a_h = a_p + al_h.cross(&d1) + w_h.cross(&w_h.cross(&d1));
+            let a_k = a_h + al_k.cross(&d2) + w_k.cross(&w_k.cross(&d2));
+            // Wrenches at the CoMs (inertial bias minus weight).
+            let f_h = (a_h - g_b) * p.m_h;
+            let n_h = fr.i_h[s] * al_h + w_h.cross(&(fr.i_h[s] * w_h));
+            let f_k = (a_k - g_b) * p.m_k;
+            let n_k = fr.i_k[s] * al_k + w_k.cross(&(fr.i_k[s] * w_k));
+            // Inward pass: joint rows are the axis components of the subtree's moment.
+            h[8 + s] = leg.z_h.dot(&(n_k + d2.cross(&f_k)));
+            let m_about_p = n_h + n_k + d1.cross(&f_h) + (leg.r_k - leg.r_p).cross(&f_k);
+            h[6 + s] = m_about_p.x;
+            tau += n_h + n_k + leg.r_h.cross(&f_h) + leg.r_k.cross(&f_k);
+            force += f_h + f_k;
+        }
+        for k in 0..3 {
+            h[k] = tau[k];
+            h[3 + k] = force[k];
+        }
+        h
+    }
+
+    /// Generalized input forces (body convention): joint torques, thrusters, ground, pushes.
+    /// Forces are inertial; they are rotated into body coordinates here.
+    pub fn input_forces_body(
+        &self,
+        x: &State,
+        fr: &Frame,
+        u: &Inputs,
+        ground_f: &[Vector3<f64>; 2],
+        pushes: &[BodyForce],
+    ) -> Vec10 {
+        let rt = x.r.transpose();
+        let mut q = Vec10::zeros();
+        q[6] = u.joint[0];
+        q[7] = u.joint[1];
+        q[8] = u.joint[2];
+        q[9] = u.joint[3];
+        let mut add = |g: [f64; 10]| {
+            for k in 0..10 {
+                q[k] += g[k];
+            }
+        };
+        for s in [LEFT, RIGHT] {
+            if u.thrust[s] != Vector3::zeros() {
+                add(generalized_force(&fr.kin, Chain::Body, &self.geo.lt[s], &(rt * u.thrust[s])));
+            }
+            if ground_f[s] != Vector3::zeros() {
+                add(generalized_force(&fr.kin, Chain::Thigh(s), &fr.kin.legs[s].r_f, &(rt * ground_f[s])));
+            }
+        }
+        for b in pushes {
+            add(generalized_force(&fr.kin, Chain::Body, &b.point, &(rt * b.force)));
+        }
+        q
+    }
+
+    /// Solves M̃ ã = rhs and maps ã to a (p̈_B = R_B a_B). Knee rows are set by the caller.
+    fn solve_body(&self, x: &State, m: &Mat10, rhs: &Vec10) -> Result<Vec12> {
+        let chol = Cholesky::new(*m)
+            .ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
+        let ab = chol.solve(rhs);
+        Ok(self.body_to_world_accel(x, &ab))
+    }
+
+    fn body_to_world_accel(&self, x: &State, ab: &Vec10) -> Vec12 {
+        let mut a = Vec12::zeros();
+        let lin = x.r * Vector3::new(ab[3], ab[4], ab[5]);
+        for k in 0..3 {
+            a[k] = ab[k];
+            a[3 + k] = lin[k];
+        }
+        for k in 6..10 {
+            a[k] = ab[k];
+        }
+        a
+    }
+
+    /// Forward dynamics a(x, u, u_g) (seed eq. eom_accel). With `ground = None` the ground
+    /// forces come from the compliant contact law at the state (eq. ground_forces).
+    pub fn forward(
+        &self,
+        x: &State,
+        u: &Inputs,
+        ground: Option<&[Vector3<f64>; 2]>,
+        pushes: &[BodyForce],
+    ) -> Result<ForwardResult> {
+        let fr = self.frame(x);
+        let gf = match ground {
+            Some(g) => *g,
+            None => self.ground_forces_at(x, &fr),
+        };
+        let m = self.mass_matrix_body(&fr);
+        let rhs = self.input_forces_body(x, &fr, u, &gf, pushes) - self.bias_body(x, &fr);
+        let mut a = self.solve_body(x, &m, &rhs)?;
+        a[10] = u.joint[4];
+        a[11] = u.joint[5];
+        Ok(ForwardResult { accel: a, ground: gf })
+    }
+
+    /// M (12×12) in the layout of DESIGN.md: blockdiag(Tᵀ M̃ T, I₂).
+    pub fn mass_matrix(&self, x: &State) -> Mat12 {
+        let mb = self.mass_matrix_body(&self.frame(x));
+        let mut t = Mat10::identity();
+        t.fixed_view_mut::<3, 3>(3, 3).copy_from(&x.r.transpose());
+        let mw = t.transpose() * mb * t;
+        let mut m = Mat12::identity();
+        m.fixed_view_mut::<10, 10>(0, 0).copy_from(&mw);
+        m
+    }
+
+    /// h (12) in the layout of DESIGN.md: [Tᵀ h̃; 0, 0].
+    pub fn bias(&self, x: &State) -> Vec12 {
+        let hb = self.bias_body(x, &self.frame(x));
+        let lin = x.r * Vector3::new(hb[3], hb[4], hb[5]);
+        let mut h = Vec12::zeros();
+        for k in 0..3 {
+            h[k] = hb[k];
+            h[3 + k] = lin[k];
+        }
+        for k in 6..10 {
+            h[k] = hb[k];
+        }
+        h
+    }
+
+    /// Input matrices (12×6) B_j, B_t, B_g of eq. eom_accel in the DESIGN.md layout.
+    pub fn input_matrices(&self, x: &State) -> (SMatrix<f64, 12, 6>, SMatrix<f64, 12, 6>, SMatrix<f64, 12, 6>) {
+        let fr = self.frame(x);
+        let mut bj = SMatrix::<f64, 12, 6>::zeros();
+        for k in 0..6 {
+            bj[(6 + k, k)] = 1.0;
+        }
+        let mut bt = SMatrix::<f64, 12, 6>::zeros();
+        let mut bg = SMatrix::<f64, 12, 6>::zeros();
+        for s in [LEFT, RIGHT] {
+            for axis in 0..3 {
+                let e = Vector3::ith(axis, 1.0);
+                let f_b = x.r.transpose() * e;
+                let col_t = generalized_force(&fr.kin, Chain::Body, &self.geo.lt[s], &f_b);
+                let col_g = generalized_force(&fr.kin, Chain::Thigh(s), &fr.kin.legs[s].r_f, &f_b);
+                for (b, col) in [(&mut bt, col_t), (&mut bg, col_g)] {
+                    let lin = x.r * Vector3::new(col[3], col[4], col[5]);
+                    for k in 0..3 {
+                        b[(k, 3 * s + axis)] = col[k];
+                        b[(3 + k, 3 * s + axis)] = lin[k];
+                    }
+                    for k in 6..10 {
+                        b[(k, 3 * s + axis)] = col[k];
+                    }
+                }
+            }
+        }
+        (bj, bt, bg)
+    }
+
+    // ---- points, velocities, energy, momentum ------------------------------------------------
+
+    /// The world positions of the mass elements and named points.
+    pub fn points(&self, x: &State) -> Points {
+        let kin = Kinematics::new(&self.geo, x);
+        let w = |r: &Vector3<f64>| x.p + x.r * r;
+        let leg = |s: usize| {
+            let l = &kin.legs[s];
+            LegPoints { pelvis: w(&l.r_p), hip: w(&l.r_h), knee: w(&l.r_k), foot: w(&l.r_f), thruster: w(&self.geo.lt[s]) }
+        };
+        Points { body: x.p, legs: [leg(LEFT), leg(RIGHT)] }
+    }
+
+    /// Foot position and velocity (inertial), including the knee's φ̇_k term.
+    pub fn foot_state(&self, x: &State, kin: &Kinematics, s: usize) -> (Vector3<f64>, Vector3<f64>) {
+        let leg = &kin.legs[s];
+        let v_b = x.r.transpose() * x.pd;
+        let vb = point_velocity_body(kin, Chain::Thigh(s), &leg.r_f, &x.w, &v_b, &x.qd)
+            + leg.dr_f_dphik * x.qd[PHI_K[s]];
+        (x.p + x.r * leg.r_f, x.r * vb)
+    }
+
+    /// Ground forces at a state from the compliant law (eqs. ground_model, ground_forces).
+    pub fn ground_forces_at(&self, x: &State, fr: &Frame) -> [Vector3<f64>; 2] {
+        let mut out = [Vector3::zeros(); 2];
+        for s in [LEFT, RIGHT] {
+            let (pf, vf) = self.foot_state(x, &fr.kin, s);
+            out[s] = ground::contact_force(&self.params, &self.terrain, &ContactPoint { p: pf, v: vf });
+        }
+        out
+    }
+
+    pub fn ground_forces(&self, x: &State) -> [Vector3<f64>; 2] {
+        self.ground_forces_at(x, &self.frame(x))
+    }
+
+    /// (kinetic, potential) energy, J (seed eq. energy). V is measured from z = 0.
+    pub fn energy(&self, x: &State) -> (f64, f64) {
+        let fr = self.frame(x);
+        let v = self.speeds_body(x);
+        let kin_e = 0.5 * v.dot(&(self.mass_matrix_body(&fr) * v));
+        let p = &self.params;
+        let mut pot = p.m_b * x.p.z;
+        for s in [LEFT, RIGHT] {
+            let l = &fr.kin.legs[s];
+            pot += p.m_h * (x.p + x.r * l.r_h).z + p.m_k * (x.p + x.r * l.r_k).z;
+        }
+        (kin_e, pot * p.g)
+    }
+
+    /// ṽ = [ω_B^B, R_Bᵀṗ_B, γ̇_L, γ̇_R, φ̇_hL, φ̇_hR].
+    pub fn speeds_body(&self, x: &State) -> Vec10 {
+        let vb = x.r.transpose() * x.pd;
+        Vec10::from_column_slice(&[
+            x.w.x, x.w.y, x.w.z, vb.x, vb.y, vb.z, x.qd[0], x.qd[1], x.qd[2], x.qd[3],
+        ])
+    }
+
+    /// Mass elements: (mass, world position, world velocity, world angular velocity,
+    /// inertia in world coordinates).
+    pub fn mass_elements(&self, x: &State) -> [(f64, Vector3<f64>, Vector3<f64>, Vector3<f64>, Matrix3<f64>); 5] {
+        let fr = self.frame(x);
+        let p = &self.params;
+        let v_b = x.r.transpose() * x.pd;
+        let world_i = |i: &Matrix3<f64>| x.r * i * x.r.transpose();
+        let mut out = [(p.m_b, x.p, x.pd, x.r * x.w, world_i(&p.i_b)); 5];
+        for s in [LEFT, RIGHT] {
+            let l = &fr.kin.legs[s];
+            let w_h = x.w + Vector3::x() * x.qd[GAMMA[s]];
+            let w_k = w_h + l.z_h * x.qd[PHI_H[s]];
+            let vh = point_velocity_body(&fr.kin, Chain::Pelvis(s), &l.r_h, &x.w, &v_b, &x.qd);
+            let vk = point_velocity_body(&fr.kin, Chain::Thigh(s), &l.r_k, &x.w, &v_b, &x.qd);
+            out[1 + 2 * s] = (p.m_h, x.p + x.r * l.r_h, x.r * vh, x.r * w_h, world_i(&fr.i_h[s]));
+            out[2 + 2 * s] = (p.m_k, x.p + x.r * l.r_k, x.r * vk, x.r * w_k, world_i(&fr.i_k[s]));
+        }
+        out
+    }
+
+    /// Whole-robot CoM position and velocity, inertial.
+    pub fn com(&self, x: &State) -> (Vector3<f64>, Vector3<f64>) {
+        let mut c = Vector3::zeros();
+        let mut v = Vector3::zeros();
+        let mut m = 0.0;
+        for (mi, pi, vi, _, _) in self.mass_elements(x) {
+            c += pi * mi;
+            v += vi * mi;
+            m += mi;
+        }
+        (c / m, v / m)
+    }
+
+    /// (linear momentum, angular momentum about the whole-robot CoM), inertial.
+    pub fn momentum(&self, x: &State) -> (Vector3<f64>, Vector3<f64>) {
+        let (c, _) = self.com(x);
+        let mut lin = Vector3::zeros();
+        let mut ang = Vector3::zeros();
+        for (mi, pi, vi, wi, ii) in self.mass_elements(x) {
+            lin += vi * mi;
+            ang += (pi - c).cross(&(vi * mi)) + ii * wi;
+        }
+        (lin, ang)
+    }
+
+    /// Knee torques the actuators supply (N·m): the massless lower leg is in equilibrium, so the
+    /// actuator balances the ground force's moment about the knee joint, τ_k = −(∂p_F/∂φ_k)·f_F.
+    pub fn knee_torques(&self, x: &State, ground: &[Vector3<f64>; 2]) -> [f64; 2] {
+        let kin = Kinematics::new(&self.geo, x);
+        [LEFT, RIGHT].map(|s| -(x.r * kin.legs[s].dr_f_dphik).dot(&ground[s]))
+    }
+
+    /// Thruster points (inertial).
+    pub fn thruster_points(&self, x: &State) -> [Vector3<f64>; 2] {
+        [x.p + x.r * self.geo.lt[LEFT], x.p + x.r * self.geo.lt[RIGHT]]
+    }
+}
+
+/// Time derivative of the 30-state for given accelerations (Ṙ_B = R_B [ω]×).
+pub fn state_derivative(x: &State, a: &Vec12) -> [f64; 30] {
+    let rd = x.r * hat(&x.w);
+    let mut d = [0.0; 30];
+    for i in 0..3 {
+        for j in 0..3 {
+            d[3 * i + j] = rd[(i, j)];
+        }
+    }
+    d[9..12].copy_from_slice(x.pd.as_slice());
+    d[12..18].copy_from_slice(&x.qd);
+    d[18..30].copy_from_slice(&a.as_slice()[..NA]);
+    d
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct LegPoints {
+    pub pelvis: Vector3<f64>,
+    pub hip: Vector3<f64>,
+    pub knee: Vector3<f64>,
+    pub foot: Vector3<f64>,
+    pub thruster: Vector3<f64>,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct Points {
+    pub body: Vector3<f64>,
+    pub legs: [LegPoints; 2],
+}

@@ -1,0 +1,51 @@
+//! The one error type of the core. Every variant names the offending field so that the Python
+//! layer can show "field: expected …, got …" without guessing.
+
+use thiserror::Error;
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum HarpyError {
+    /// A parameter violates a physical rule (negative mass, non-PD inertia, μ_c > μ_s, …).
+    #[error("invalid parameter {field}: {rule} (got {got})")]
+    InvalidParameter { field: String, rule: String, got: String },
+
+    /// An input array or scalar has the wrong shape or a value outside its domain.
+    #[error("{field}: expected {expected}, got {got}")]
+    InvalidInput { field: String, expected: String, got: String },
+
+    /// The reduced-order model does not apply (e.g. thrust at or above the weight: g' <= 0).
+    #[error("not capturable by stepping: {0}")]
+    NotCapturable(String),
+
+    /// The user interrupted a long call (Ctrl-C).
+    #[error("interrupted")]
+    Interrupted,
+
+    /// A numerical failure inside the core that is not the caller's fault.
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+}
+
+impl HarpyError {
+    pub fn input(field: impl Into<String>, expected: impl Into<String>, got: impl ToString) -> Self {
+        HarpyError::InvalidInput { field: field.into(), expected: expected.into(), got: got.to_string() }
+    }
+
+    pub fn param(field: impl Into<String>, rule: impl Into<String>, got: impl ToString) -> Self {
+        HarpyError::InvalidParameter { field: field.into(), rule: rule.into(), got: got.to_string() }
+    }
+}
+
+pub type Result<T> = std::result::Result<T, HarpyError>;
+
+/// Rejects NaN/inf in a named slice, reporting the first bad index and value.
+pub fn check_finite(field: &str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(HarpyError::input(
+            format!("{field}[{i}]"),
+            "a finite number",
+            values[i],
+        )),
+    }
+}

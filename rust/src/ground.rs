@@ -1,0 +1,244 @@
+//! Compliant ground with Stribeck friction, seed eqs. (ground_model) and (ground_forces):
+//!
+//!   u_n = (−k_gp d − k_gd ḋ·[ḋ < 0]) H(−d)            (undamped rebound)
+//!   u_t = −(μ_c + (μ_s − μ_c) exp(−v_t²/v_s²)) u_n sgn(v_t) − μ_v v_t,  for t = x and y,
+//!
+//! with d the foot's signed distance to the terrain along its normal (flat ground: d = p_F,z),
+//! friction per tangent axis as in the seed. sgn is regularised as clamp(v/ε, −1, 1) with
+//! ε = `friction_eps`; ε = 0 is the seed's exact sign.
+//!
+//! `implicit_contact` solves the same law implicitly in the feet's end-of-step velocities for
+//! the semi-implicit integrator (integrate.rs): see its comment and docs/model.md.
+
+use crate::params::Params;
+use crate::terrain::{LocalPlane, Terrain};
+use nalgebra::{SMatrix, SVector, Vector3};
+
+#[derive(Debug, Clone, Copy)]
+pub struct ContactPoint {
+    pub p: Vector3<f64>,
+    pub v: Vector3<f64>,
+}
+
+/// Stribeck friction coefficient μ(v) = μ_c + (μ_s − μ_c) exp(−v²/v_s²).
+#[inline]
+pub fn stribeck_mu(p: &Params, v: f64) -> f64 {
+    p.mu_c + (p.mu_s - p.mu_c) * (-(v * v) / (p.v_s * p.v_s)).exp()
+}
+
+/// sgn(v) regularised over a band ±ε; ε = 0 is the exact sign (sgn 0 = 0).
+#[inline]
+pub fn sign_reg(v: f64, eps: f64) -> f64 {
+    if eps > 0.0 {
+        (v / eps).clamp(-1.0, 1.0)
+    } else if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// Friction force along one tangent axis for normal force `f_n` and slip speed `v`.
+#[inline]
+pub fn friction(p: &Params, v: f64, f_n: f64) -> f64 {
+    -stribeck_mu(p, v) * f_n * sign_reg(v, p.friction_eps) - p.mu_v * v
+}
+
+/// Signed distance of `pos` to the ground plane (negative: penetration) and the plane.
+#[inline]
+pub fn penetration(terrain: &Terrain, pos: &Vector3<f64>) -> (f64, LocalPlane) {
+    let plane = terrain.local_plane(pos.x, pos.y);
+    (plane.normal.dot(&(pos - plane.point)), plane)
+}
+
+/// The explicit contact law at a foot point (inertial force on the foot).
+pub fn contact_force(p: &Params, terrain: &Terrain, cp: &ContactPoint) -> Vector3<f64> {
+    let (d, pl) = penetration(terrain, &cp.p);
+    if d >= 0.0 {
+        return Vector3::zeros();
+    }
+    let vn = pl.normal.dot(&cp.v);
+    let f_n = -p.k_gp * d - if vn < 0.0 { p.k_gd * vn } else { 0.0 };
+    let f1 = friction(p, pl.t1.dot(&cp.v), f_n);
+    let f2 = friction(p, pl.t2.dot(&cp.v), f_n);
+    pl.normal * f_n + pl.t1 * f1 + pl.t2 * f2
+}
+
+/// Up to two feet × (normal, t1, t2).
+pub const MAX_ROWS: usize = 6;
+pub type ContactMat = SMatrix<f64, MAX_ROWS, MAX_ROWS>;
+pub type ContactVec = SVector<f64, MAX_ROWS>;
+
+/// One active foot for the implicit solve.
+#[derive(Debug, Clone, Copy)]
+pub struct ActiveFoot {
+    /// Spring force −k_gp d at the start of the step (> 0).
+    pub spring: f64,
+    /// Friction coefficients per tangent axis, μ(v_t) at the start of the step.
+    pub mu: [f64; 2],
+}
+
+/// Piece of the piecewise-linear contact law a row sits on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Piece {
+    Compress,
+    Rebound,
+    Stick,
+    SlidePos,
+    SlideNeg,
+}
+
+/// Solves the contact law implicitly in the end-of-step contact velocities:
+///
+///   u = u_free + h G λ,   λ = law(u),
+///
+/// with G = A M̃⁻¹ Aᵀ the Delassus matrix of the active rows (n_active feet × [n, t1, t2]),
+/// the normal spring explicit (its force at the start of the step), the damper on compression
+/// and the friction implicit, and μ taken at the start-of-step slip (DESIGN.md §7: the fully
+/// implicit Stribeck law is non-monotone and can have several roots; with μ frozen each row's
+/// law is monotone and the root unique). The law is piecewise linear in (u, λ); an active-set
+/// (semi-smooth Newton) iteration finds the piece of every row. Returns λ (local components) and
+/// the number of iterations (`MAX_ITER` + 1 if it stopped without a consistent set).
+pub fn implicit_contact(
+    p: &Params,
+    feet: &[ActiveFoot],
+    g: &ContactMat,
+    u_free: &ContactVec,
+    h: f64,
+) -> (ContactVec, usize) {
+    const MAX_ITER: usize = 30;
+    let n = 3 * feet.len();
+    let eps = p.friction_eps;
+    let mut lam = ContactVec::zeros();
+    let mut pieces = [Piece::Compress; MAX_ROWS];
+    // Initial guess: pieces from the free velocity, normal force = spring.
+    for (i, f) in feet.iter().enumerate() {
+        pieces[3 * i] = if u_free[3 * i] < 0.0 { Piece::Compress } else { Piece::Rebound };
+        lam[3 * i] = f.spring;
+        for k in 1..3 {
+            let u = u_free[3 * i + k];
+            pieces[3 * i + k] = if u > eps { Piece::SlidePos } else if u < -eps { Piece::SlideNeg } else { Piece::Stick };
+        }
+    }
+    let mut iters = 0;
+    loop {
+        iters += 1;
+        // Rows: a_i u_i + b_i λ_i = c_i with u = u_free + h G λ.
+        let mut sys = ContactMat::identity();
+        let mut rhs = ContactVec::zeros();
+        for i in 0..n {
+            let foot = &feet[i / 3];
+            let ln = lam[3 * (i / 3)].max(0.0);
+            let mu = if i % 3 == 0 { 0.0 } else { foot.mu[i % 3 - 1] };
+            let (a, b, c) = match pieces[i] {
+                Piece::Compress => (p.k_gd, 1.0, foot.spring),
+                Piece::Rebound => (0.0, 1.0, foot.spring),
+                // Frictionless exact-sign row: no stick constraint, only the viscous term.
+                Piece::Stick if eps == 0.0 && mu * ln <= 0.0 => (p.mu_v, 1.0, 0.0),
+                Piece::Stick => (mu * ln + p.mu_v * eps, eps, 0.0),
+                Piece::SlidePos => (p.mu_v, 1.0, -mu * ln),
+                Piece::SlideNeg => (p.mu_v, 1.0, mu * ln),
+            };
+            for j in 0..n {
+                sys[(i, j)] = a * h * g[(i, j)] + if i == j { b } else { 0.0 };
+            }
+            rhs[i] = c - a * u_free[i];
+        }
+        let sub = sys.view((0, 0), (n, n)).into_owned();
+        let Some(sol) = sub.lu().solve(&rhs.rows(0, n).into_owned()) else {
+            return (lam, MAX_ITER + 1);
+        };
+        let mut new_lam = ContactVec::zeros();
+        new_lam.rows_mut(0, n).copy_from(&sol);
+        let u = u_free + g * new_lam * h;
+        // Re-select each row's piece from the new solution.
+        let mut changed = false;
+        for i in 0..n {
+            let ln = new_lam[3 * (i / 3)].max(0.0);
+            let mu = if i % 3 == 0 { 0.0 } else { feet[i / 3].mu[i % 3 - 1] };
+            let next = match pieces[i] {
+                Piece::Compress | Piece::Rebound => {
+                    if u[i] < 0.0 { Piece::Compress } else { Piece::Rebound }
+                }
+                Piece::Stick if eps == 0.0 => {
+                    // Exact sign: sticking holds while the force stays inside the cone.
+                    if new_lam[i] > mu * ln { Piece::SlideNeg } else if new_lam[i] < -mu * ln { Piece::SlidePos } else { Piece::Stick }
+                }
+                Piece::Stick => {
+                    if u[i] > eps { Piece::SlidePos } else if u[i] < -eps { Piece::SlideNeg } else { Piece::Stick }
+                }
+                // A sliding row whose slip reverses goes through the stick band first; jumping
+                // straight to the opposite slide makes the iteration cycle when ε is small.
+                Piece::SlidePos => if u[i] > eps { Piece::SlidePos } else { Piece::Stick },
+                Piece::SlideNeg => if u[i] < -eps { Piece::SlideNeg } else { Piece::Stick },
+            };
+            if next != pieces[i] {
+                pieces[i] = next;
+                changed = true;
+            }
+        }
+        let normal_moved = (0..feet.len()).any(|k| (new_lam[3 * k] - lam[3 * k]).abs() > 1e-12 * (1.0 + lam[3 * k].abs()));
+        lam = new_lam;
+        if !changed && !normal_moved {
+            return (lam, iters);
+        }
+        if iters >= MAX_ITER {
+            return (lam, MAX_ITER + 1);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sliding_foot_feels_stribeck() {
+        let p = Params::harpy();
+        let t = Terrain::default();
+        for v in [0.002, 0.01, 0.05, 0.5] {
+            let f = contact_force(&p, &t, &ContactPoint { p: Vector3::new(0.0, 0.0, -0.003), v: Vector3::new(v, 0.0, 0.0) });
+            let n = p.k_gp * 0.003;
+            let expect = -(p.mu_c + (p.mu_s - p.mu_c) * (-(v / p.v_s).powi(2)).exp()) * n - p.mu_v * v;
+            assert!((f.z - n).abs() < 1e-12);
+            assert!((f.x - expect).abs() < 1e-12 * n, "{v}: {} vs {expect}", f.x);
+            assert_eq!(f.y, 0.0);
+        }
+    }
+
+    #[test]
+    fn rebound_is_undamped_and_no_pull() {
+        let p = Params::harpy();
+        let t = Terrain::default();
+        let up = contact_force(&p, &t, &ContactPoint { p: Vector3::new(0.0, 0.0, -0.001), v: Vector3::new(0.0, 0.0, 1.0) });
+        assert!((up.z - p.k_gp * 0.001).abs() < 1e-12);
+        let above = contact_force(&p, &t, &ContactPoint { p: Vector3::new(0.0, 0.0, 1e-6), v: Vector3::new(0.0, 0.0, -1.0) });
+        assert_eq!(above, Vector3::zeros());
+    }
+
+    #[test]
+    fn implicit_single_row_matches_closed_form() {
+        // One foot, decoupled rows with G = diag(1/m): stick when the free slip is small.
+        let p = Params::harpy();
+        let m = 1.0;
+        let h = 1e-3;
+        let mut g = ContactMat::zeros();
+        for i in 0..3 {
+            g[(i, i)] = 1.0 / m;
+        }
+        let foot = ActiveFoot { spring: 20.0, mu: [p.mu_s, p.mu_s] };
+        // Normal approaching at −0.1 m/s, tangent free slip 0.01 m/s in t1.
+        let u_free = ContactVec::from_column_slice(&[-0.1, 0.01, 0.0, 0.0, 0.0, 0.0]);
+        let (lam, it) = implicit_contact(&p, &[foot], &g, &u_free, h);
+        assert!(it <= 30);
+        // Normal: λ = spring − c u, u = u_free + h λ/m (compressing) → closed form.
+        let ln = (foot.spring - p.k_gd * u_free[0]) / (1.0 + p.k_gd * h / m);
+        assert!((lam[0] - ln).abs() < 1e-9);
+        assert!(u_free[0] + h * lam[0] / m < 0.0, "still compressing");
+        // Tangent: stopping needs m·u/h = 10 N < μ_s λ_n ≈ 30 N, so it sticks.
+        let u1 = u_free[1] + h * lam[1] / m;
+        assert!(u1.abs() <= p.friction_eps, "{u1}");
+    }
+}

@@ -1,0 +1,332 @@
+//! Time stepping of ẋ = f(x, u) (seed: "the full-dynamics model … to form ẋ = f(x, u_j, u_t, u_g)").
+//!
+//! * `Rk4`: classic fourth-order Runge–Kutta in the Munthe-Kaas form on SO(3): within a step
+//!   R = R₀ exp([θ]×) with θ̇ = J_r⁻¹(θ) ω_B, so R_B stays a rotation to round-off; the contact
+//!   law is explicit. Fourth order in smooth phases; on stiff friction it is stable only for
+//!   dt ≲ 2.785 ε m_eff/(μ_s N) and a step beyond that bound is refused (`StepTooLarge`).
+//! * `SemiImplicit`: symplectic (semi-implicit) Euler with the contact treated implicitly in the
+//!   feet's end-of-step velocities (ground.rs `implicit_contact`): the normal spring explicit,
+//!   its damper and the Stribeck friction implicit. First order, stable at 1 ms steps on the
+//!   stiff friction; R_B ← R_B exp(dt [ω⁺]×).
+//!
+//! docs/model.md gives the measurements behind the choice (convergence orders, foot slip,
+//! accuracy against fine-step runs).
+
+use crate::dynamics::{BodyForce, Inputs, Model, Vec10};
+use crate::error::{HarpyError, Result};
+use crate::ground::{self, ActiveFoot, ContactMat, ContactVec, MAX_ROWS};
+use crate::kinematics::{Chain, LEFT, RIGHT, generalized_force, point_velocity_body};
+use crate::so3;
+use crate::state::{PHI_K, State};
+use nalgebra::{Cholesky, Vector3};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    Rk4,
+    SemiImplicit,
+}
+
+impl Method {
+    pub const NAMES: [&'static str; 2] = ["rk4", "semi_implicit"];
+
+    pub fn parse(name: &str) -> Result<Self> {
+        match name {
+            "rk4" => Ok(Method::Rk4),
+            "semi_implicit" => Ok(Method::SemiImplicit),
+            other => Err(HarpyError::input("method", "\"rk4\" or \"semi_implicit\"", format!("{other:?}"))),
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Rk4 => "rk4",
+            Method::SemiImplicit => "semi_implicit",
+        }
+    }
+}
+
+/// Why a step could not be taken. The state is left at the last good value by the caller.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepFailure {
+    /// Non-finite or absurd values appeared (blow-up).
+    Diverged(String),
+    /// An explicit method met stiff contact with a step above its stability bound (s).
+    StepTooLarge { bound: f64 },
+}
+
+impl StepFailure {
+    pub fn message(&self, method: Method, dt: f64) -> String {
+        match self {
+            StepFailure::Diverged(m) => format!("diverged: {m}"),
+            StepFailure::StepTooLarge { bound } => format!(
+                "dt = {dt:e} s exceeds the stability bound {bound:.3e} s of {} on the stiff friction \
+                 contact (slope mu_s N / friction_eps); use method=\"semi_implicit\" (stable at 1 ms) \
+                 or dt <= {bound:.3e}",
+                method.name()
+            ),
+        }
+    }
+}
+
+/// What one step applied, for recording.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StepInfo {
+    /// Ground forces applied over the step, inertial [f_FL, f_FR].
+    pub ground: [Vector3<f64>; 2],
+    /// Active-set iterations of the implicit contact solve (0 without contact or for RK4).
+    pub contact_iterations: usize,
+}
+
+/// Bounds beyond which a state is treated as blown up (m, m/s, rad/s).
+const MAX_POSITION: f64 = 1e4;
+const MAX_SPEED: f64 = 1e3;
+const MAX_RATE: f64 = 1e5;
+
+pub fn check_state(x: &State) -> std::result::Result<(), StepFailure> {
+    if !x.is_finite() {
+        return Err(StepFailure::Diverged("non-finite state".into()));
+    }
+    if x.p.amax() > MAX_POSITION || x.pd.amax() > MAX_SPEED {
+        return Err(StepFailure::Diverged(format!("|p_B| or |v_B| beyond {MAX_POSITION} m / {MAX_SPEED} m/s")));
+    }
+    let rates = x.w.amax().max(x.qd.iter().fold(0.0_f64, |m, v| m.max(v.abs())));
+    if rates > MAX_RATE {
+        return Err(StepFailure::Diverged(format!("angular rate beyond {MAX_RATE} rad/s")));
+    }
+    Ok(())
+}
+
+/// Contact rows of the feet that touch the ground at x: A (body-coordinate Jacobian rows of the
+/// local [n, t1, t2] velocities), the local frames, and per-foot start-of-step data.
+struct ContactRows {
+    n_feet: usize,
+    side: [usize; 2],
+    /// World directions of each row (n, t1, t2 per foot).
+    dirs: [Vector3<f64>; MAX_ROWS],
+    /// A rows as generalized-force columns: Q̃ of a unit force along `dirs[i]`.
+    a: [[f64; 10]; MAX_ROWS],
+    feet: [ActiveFoot; 2],
+}
+
+fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -> ContactRows {
+    let p = &model.params;
+    let mut rows = ContactRows {
+        n_feet: 0,
+        side: [0; 2],
+        dirs: [Vector3::zeros(); MAX_ROWS],
+        a: [[0.0; 10]; MAX_ROWS],
+        feet: [ActiveFoot { spring: 0.0, mu: [0.0; 2] }; 2],
+    };
+    let rt = x.r.transpose();
+    for s in [LEFT, RIGHT] {
+        let (pf, vf) = model.foot_state(x, kin, s);
+        let (d, pl) = ground::penetration(&model.terrain, &pf);
+        if d >= 0.0 {
+            continue;
+        }
+        let k = rows.n_feet;
+        rows.side[k] = s;
+        for (j, dir) in [pl.normal, pl.t1, pl.t2].into_iter().enumerate() {
+            rows.dirs[3 * k + j] = dir;
+            rows.a[3 * k + j] = generalized_force(kin, Chain::Thigh(s), &kin.legs[s].r_f, &(rt * dir));
+        }
+        rows.feet[k] = ActiveFoot {
+            spring: -p.k_gp * d,
+            mu: [ground::stribeck_mu(p, pl.t1.dot(&vf)), ground::stribeck_mu(p, pl.t2.dot(&vf))],
+        };
+        rows.n_feet += 1;
+    }
+    rows
+}
+
+/// M̃⁻¹ Aᵀ (one column per active row) and the Delassus matrix G = A M̃⁻¹ Aᵀ.
+fn delassus(chol: &Cholesky<f64, nalgebra::Const<10>>, rows: &ContactRows) -> ([Vec10; MAX_ROWS], ContactMat) {
+    let n = 3 * rows.n_feet;
+    let mut minv_at = [Vec10::zeros(); MAX_ROWS];
+    let mut g = ContactMat::zeros();
+    for i in 0..n {
+        minv_at[i] = chol.solve(&Vec10::from_column_slice(&rows.a[i]));
+    }
+    for i in 0..n {
+        let ai = Vec10::from_column_slice(&rows.a[i]);
+        for j in i..n {
+            let v = ai.dot(&minv_at[j]);
+            g[(i, j)] = v;
+            g[(j, i)] = v;
+        }
+    }
+    (minv_at, g)
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct Stepper {
+    pub method: Method,
+    pub dt: f64,
+}
+
+impl Stepper {
+    pub fn new(method: Method, dt: f64) -> Result<Self> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(HarpyError::input("dt", "a finite time step > 0 s", dt));
+        }
+        Ok(Stepper { method, dt })
+    }
+
+    /// Advances x by one step with inputs held (zero-order hold) and extra body forces.
+    pub fn step(&self, model: &Model, x: &State, u: &Inputs, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
+        let out = match self.method {
+            Method::Rk4 => rk4_step(model, x, u, ext, self.dt),
+            Method::SemiImplicit => semi_implicit_step(model, x, u, ext, self.dt),
+        }?;
+        check_state(&out.0)?;
+        Ok(out)
+    }
+}
+
+type Chart = [f64; 24];
+
+fn chart_state(x0: &State, y: &Chart) -> State {
+    let th = Vector3::new(y[0], y[1], y[2]);
+    let mut q = [0.0; 6];
+    let mut qd = [0.0; 6];
+    q.copy_from_slice(&y[6..12]);
+    qd.copy_from_slice(&y[18..24]);
+    State {
+        r: x0.r * so3::exp(&th),
+        p: Vector3::new(y[3], y[4], y[5]),
+        q,
+        w: Vector3::new(y[12], y[13], y[14]),
+        pd: Vector3::new(y[15], y[16], y[17]),
+        qd,
+    }
+}
+
+fn rk4_step(model: &Model, x0: &State, u: &Inputs, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
+    let stiff = rk4_stability_bound(model, x0);
+    if let Some(bound) = stiff {
+        if h > bound {
+            return Err(StepFailure::StepTooLarge { bound });
+        }
+    }
+    let mut y0: Chart = [0.0; 24];
+    y0[3..6].copy_from_slice(x0.p.as_slice());
+    y0[6..12].copy_from_slice(&x0.q);
+    y0[12..15].copy_from_slice(x0.w.as_slice());
+    y0[15..18].copy_from_slice(x0.pd.as_slice());
+    y0[18..24].copy_from_slice(&x0.qd);
+    let f = |y: &Chart| -> std::result::Result<(Chart, [Vector3<f64>; 2]), StepFailure> {
+        let x = chart_state(x0, y);
+        let r = model.forward(&x, u, None, ext).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+        let th = Vector3::new(y[0], y[1], y[2]);
+        let thd = so3::right_jacobian_inv(&th) * x.w;
+        let mut d: Chart = [0.0; 24];
+        d[0..3].copy_from_slice(thd.as_slice());
+        d[3..6].copy_from_slice(x.pd.as_slice());
+        d[6..12].copy_from_slice(&x.qd);
+        d[12..24].copy_from_slice(r.accel.as_slice());
+        Ok((d, r.ground))
+    };
+    let axpy = |y: &Chart, k: &Chart, s: f64| -> Chart {
+        let mut o = *y;
+        for i in 0..24 {
+            o[i] += s * k[i];
+        }
+        o
+    };
+    let (k1, g1) = f(&y0)?;
+    let (k2, g2) = f(&axpy(&y0, &k1, 0.5 * h))?;
+    let (k3, g3) = f(&axpy(&y0, &k2, 0.5 * h))?;
+    let (k4, g4) = f(&axpy(&y0, &k3, h))?;
+    let mut y1 = y0;
+    for i in 0..24 {
+        y1[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    }
+    let mut x1 = chart_state(x0, &y1);
+    x1.r = so3::reorthonormalize(&x1.r);
+    let avg = |s: usize| (g1[s] + (g2[s] + g3[s]) * 2.0 + g4[s]) / 6.0;
+    Ok((x1, StepInfo { ground: [avg(LEFT), avg(RIGHT)], contact_iterations: 0 }))
+}
+
+/// Stability bound of explicit RK4 on the contact at x (None without contact or with the exact
+/// sign, whose slope is unbounded: that is the user's explicit choice). The stiffest real
+/// eigenvalue of the contact rows is approximated by G_ii times the law's slope.
+pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
+    let p = &model.params;
+    let fr = model.frame(x);
+    let rows = contact_rows(model, x, &fr.kin);
+    if rows.n_feet == 0 {
+        return None;
+    }
+    let chol = Cholesky::new(model.mass_matrix_body(&fr))?;
+    let (_, g) = delassus(&chol, &rows);
+    let mut lam_max: f64 = 0.0;
+    for k in 0..rows.n_feet {
+        let n = rows.feet[k].spring;
+        lam_max = lam_max.max(g[(3 * k, 3 * k)] * p.k_gd);
+        if p.friction_eps > 0.0 {
+            for j in 1..3 {
+                let slope = p.mu_s * n / p.friction_eps + p.mu_v;
+                lam_max = lam_max.max(g[(3 * k + j, 3 * k + j)] * slope);
+            }
+        }
+    }
+    // RK4's stability interval on the negative real axis is [−2.785, 0].
+    if lam_max > 0.0 { Some(2.785 / lam_max) } else { None }
+}
+
+fn semi_implicit_step(model: &Model, x: &State, u: &Inputs, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
+    let fr = model.frame(x);
+    let chol = Cholesky::new(model.mass_matrix_body(&fr))
+        .ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
+    let no_ground = [Vector3::zeros(); 2];
+    let rhs0 = model.input_forces_body(x, &fr, u, &no_ground, ext) - model.bias_body(x, &fr);
+    let mut acc = chol.solve(&rhs0);
+    let knee_rate = [x.qd[PHI_K[0]] + h * u.joint[4], x.qd[PHI_K[1]] + h * u.joint[5]];
+
+    let rows = contact_rows(model, x, &fr.kin);
+    let mut info = StepInfo::default();
+    if rows.n_feet > 0 {
+        let (minv_at, g) = delassus(&chol, &rows);
+        // Free end-of-step foot velocities (the step's frame: ṽ⁺ = ṽ + h ã).
+        let vb = x.r.transpose() * x.pd;
+        let w1 = x.w + Vector3::new(acc[0], acc[1], acc[2]) * h;
+        let v1 = vb + Vector3::new(acc[3], acc[4], acc[5]) * h;
+        let mut qd1 = x.qd;
+        for k in 0..4 {
+            qd1[k] += h * acc[6 + k];
+        }
+        let mut u_free = ContactVec::zeros();
+        for k in 0..rows.n_feet {
+            let s = rows.side[k];
+            let leg = &fr.kin.legs[s];
+            let vf_b = point_velocity_body(&fr.kin, Chain::Thigh(s), &leg.r_f, &w1, &v1, &qd1) + leg.dr_f_dphik * knee_rate[s];
+            let vf = x.r * vf_b;
+            for j in 0..3 {
+                u_free[3 * k + j] = rows.dirs[3 * k + j].dot(&vf);
+            }
+        }
+        let (lam, iters) = ground::implicit_contact(&model.params, &rows.feet[..rows.n_feet], &g, &u_free, h);
+        for i in 0..3 * rows.n_feet {
+            acc += minv_at[i] * lam[i];
+        }
+        for k in 0..rows.n_feet {
+            let f = rows.dirs[3 * k] * lam[3 * k] + rows.dirs[3 * k + 1] * lam[3 * k + 1] + rows.dirs[3 * k + 2] * lam[3 * k + 2];
+            info.ground[rows.side[k]] = f;
+        }
+        info.contact_iterations = iters;
+    }
+    let mut x1 = *x;
+    x1.w += Vector3::new(acc[0], acc[1], acc[2]) * h;
+    x1.pd += x.r * Vector3::new(acc[3], acc[4], acc[5]) * h;
+    for k in 0..4 {
+        x1.qd[k] += h * acc[6 + k];
+    }
+    x1.qd[4] = knee_rate[0];
+    x1.qd[5] = knee_rate[1];
+    x1.r = so3::reorthonormalize(&(x.r * so3::exp(&(x1.w * h))));
+    x1.p += x1.pd * h;
+    for k in 0..6 {
+        x1.q[k] += h * x1.qd[k];
+    }
+    Ok((x1, info))
+}

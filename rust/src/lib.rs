@@ -1,0 +1,25 @@
+//! harpy-rs: full-dynamics simulation of the Harpy biped (seed paper, section II), its
+//! reduced-order VLIP model and the thrust-aware capture-point law (section III), and the
+//! closed-loop walking controller built on them (section IV).
+//!
+//! The core is plain Rust; the pyo3 binding layer lives in `py/` behind the `python` feature.
+
+pub mod dynamics;
+pub mod error;
+pub mod ground;
+pub mod integrate;
+pub mod kinematics;
+pub mod params;
+pub mod so3;
+pub mod state;
+pub mod terrain;
+
+#[cfg(feature = "python")]
+mod py;
+
+pub use dynamics::{BodyForce, Inputs, Model};
+pub use error::{HarpyError, Result};
+pub use integrate::{Method, Stepper};
+pub use params::Params;
+pub use state::State;
+pub use terrain::Terrain;
