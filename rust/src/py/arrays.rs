@@ -1,0 +1,140 @@
+//! Array conversions at the boundary: any array-like in, float64 checked for shape and
+//! finiteness with errors that name the field; row-major buffers out, moved into numpy.
+
+use super::errors::input_err;
+use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+fn shape_str(shape: &[usize]) -> String {
+    match shape.len() {
+        1 => format!("({},)", shape[0]),
+        _ => format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")),
+    }
+}
+
+/// A float64 view of any array-like; rejects complex, bool, object and string data.
+pub fn as_f64<'py>(obj: &Bound<'py, PyAny>, field: &str) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
+    if let Ok(a) = obj.extract::<PyReadonlyArrayDyn<'py, f64>>() {
+        return Ok(a);
+    }
+    let py = obj.py();
+    let np = py.import("numpy")?;
+    let arr = np.call_method1("asarray", (obj,)).map_err(|_| {
+        let t = obj.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+        input_err(field, "a real numeric array", format!("an object of type {t}"))
+    })?;
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "i" | "u" | "f") {
+        let dt: String = arr.getattr("dtype")?.str()?.extract()?;
+        return Err(input_err(field, "a real numeric array (float64)", format!("dtype {dt}")));
+    }
+    let arr = np.call_method1("ascontiguousarray", (arr, "float64"))?;
+    Ok(arr.extract::<PyReadonlyArrayDyn<'py, f64>>()?)
+}
+
+fn values(a: &PyReadonlyArrayDyn<'_, f64>) -> Vec<f64> {
+    match a.as_slice() {
+        Ok(s) => s.to_vec(),
+        Err(_) => a.as_array().iter().copied().collect(),
+    }
+}
+
+fn check_finite(field: &str, shape: &[usize], data: &[f64]) -> PyResult<()> {
+    if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+        // Flat index → multi-index for the message.
+        let mut idx = vec![0; shape.len()];
+        let mut rem = i;
+        for d in (0..shape.len()).rev() {
+            idx[d] = rem % shape[d].max(1);
+            rem /= shape[d].max(1);
+        }
+        let at = idx.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ");
+        return Err(input_err(format!("{field}[{at}]"), "a finite number", data[i]));
+    }
+    Ok(())
+}
+
+/// A single item of shape `inner` or a stack (N, *inner). Returns the values (row-major),
+/// and N for a stack.
+pub fn item_or_stack(obj: &Bound<'_, PyAny>, field: &str, inner: &[usize]) -> PyResult<(Vec<f64>, Option<usize>)> {
+    let a = as_f64(obj, field)?;
+    let shape = a.shape().to_vec();
+    let n = if shape == inner {
+        None
+    } else if shape.len() == inner.len() + 1 && shape[1..] == *inner {
+        Some(shape[0])
+    } else {
+        let mut stack = vec![0usize; inner.len() + 1];
+        stack[1..].copy_from_slice(inner);
+        let stack_s = shape_str(&stack).replacen('0', "N", 1);
+        return Err(input_err(field, format!("shape {} or {}", shape_str(inner), stack_s), format!("shape {}", shape_str(&shape))));
+    };
+    let data = values(&a);
+    check_finite(field, &shape, &data)?;
+    Ok((data, n))
+}
+
+/// Exactly shape `inner` (no stack), into a fixed buffer.
+pub fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, field: &str, inner: &[usize]) -> PyResult<[f64; N]> {
+    let (data, n) = item_or_stack(obj, field, inner)?;
+    if n.is_some() {
+        return Err(input_err(field, format!("shape {}", shape_str(inner)), "a stack"));
+    }
+    let mut out = [0.0; N];
+    out.copy_from_slice(&data);
+    Ok(out)
+}
+
+/// Optional fixed-shape input; None gives zeros.
+pub fn fixed_or_zero<const N: usize>(obj: Option<&Bound<'_, PyAny>>, field: &str) -> PyResult<[f64; N]> {
+    match obj {
+        None => Ok([0.0; N]),
+        Some(o) if o.is_none() => Ok([0.0; N]),
+        Some(o) => fixed::<N>(o, field, &[N]),
+    }
+}
+
+pub fn scalar(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<f64> {
+    let v: f64 = obj.extract().map_err(|_| {
+        let t = obj.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+        input_err(field, "a real number", format!("an object of type {t}"))
+    })?;
+    if !v.is_finite() {
+        return Err(input_err(field, "a finite number", v));
+    }
+    Ok(v)
+}
+
+/// A numpy array of the given shape from row-major values (moved, not copied).
+pub fn array<'py>(py: Python<'py>, data: Vec<f64>, shape: &[usize]) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    PyArray1::from_vec(py, data).reshape(shape.to_vec())
+}
+
+/// Shape of a result: `inner` for a single item, (N, *inner) for a stack.
+pub fn out_shape(n: Option<usize>, inner: &[usize]) -> Vec<usize> {
+    match n {
+        None => inner.to_vec(),
+        Some(n) => {
+            let mut s = vec![n];
+            s.extend_from_slice(inner);
+            s
+        }
+    }
+}
+
+/// Stack length of several arguments: each either single (None) or a stack of the same N.
+pub fn common_len(args: &[(&str, Option<usize>)]) -> PyResult<Option<usize>> {
+    let mut out: Option<(usize, &str)> = None;
+    for (name, n) in args {
+        if let Some(n) = n {
+            match out {
+                None => out = Some((*n, name)),
+                Some((m, first)) if m != *n => {
+                    return Err(input_err(*name, format!("a stack of {m} (the length of {first})"), format!("a stack of {n}")));
+                }
+                _ => {}
+            }
+        }
+    }
+    Ok(out.map(|(n, _)| n))
+}

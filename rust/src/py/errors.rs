@@ -1,0 +1,50 @@
+//! The exception tree, rooted at `HarpyError(ValueError)`, and the one exhaustive mapping from
+//! the core's `HarpyError` onto it.
+
+use crate::error::HarpyError as CoreError;
+use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
+use pyo3::prelude::*;
+
+pyo3::create_exception!(harpy_rs, HarpyError, PyValueError, "Base class of all harpy-rs errors (a ValueError).");
+pyo3::create_exception!(harpy_rs, InvalidParameterError, HarpyError, "A parameter violates a physical rule.");
+pyo3::create_exception!(harpy_rs, InvalidInputError, HarpyError, "An input has the wrong shape, dtype or value.");
+pyo3::create_exception!(harpy_rs, NotCapturableError, HarpyError, "The pendulum model does not apply (g' <= 0).");
+pyo3::create_exception!(harpy_rs, NumericalError, HarpyError, "A numerical failure inside the core.");
+pyo3::create_exception!(harpy_rs, SimulationError, HarpyError, "A simulation stopped (diverged or step too large); .status, .t and .state hold the last good state.");
+
+pub fn to_py(e: CoreError) -> PyErr {
+    let msg = e.to_string();
+    match e {
+        CoreError::InvalidParameter { .. } => InvalidParameterError::new_err(msg),
+        CoreError::InvalidInput { .. } => InvalidInputError::new_err(msg),
+        CoreError::NotCapturable(_) => NotCapturableError::new_err(msg),
+        CoreError::Interrupted => PyKeyboardInterrupt::new_err(msg),
+        CoreError::Numerical(_) => NumericalError::new_err(msg),
+    }
+}
+
+/// `?`-friendly conversion for core results.
+pub trait IntoPyResult<T> {
+    fn py(self) -> PyResult<T>;
+}
+
+impl<T> IntoPyResult<T> for crate::error::Result<T> {
+    fn py(self) -> PyResult<T> {
+        self.map_err(to_py)
+    }
+}
+
+pub fn input_err(field: impl Into<String>, expected: impl Into<String>, got: impl ToString) -> PyErr {
+    to_py(CoreError::input(field, expected, got))
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("HarpyError", py.get_type::<HarpyError>())?;
+    m.add("InvalidParameterError", py.get_type::<InvalidParameterError>())?;
+    m.add("InvalidInputError", py.get_type::<InvalidInputError>())?;
+    m.add("NotCapturableError", py.get_type::<NotCapturableError>())?;
+    m.add("NumericalError", py.get_type::<NumericalError>())?;
+    m.add("SimulationError", py.get_type::<SimulationError>())?;
+    Ok(())
+}

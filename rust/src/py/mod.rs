@@ -1,0 +1,55 @@
+//! The pyo3 binding layer: conversions, errors and classes. Nothing else in the crate knows
+//! about Python.
+
+mod arrays;
+mod errors;
+mod model;
+mod params;
+
+use pyo3::prelude::*;
+
+/// Raises a Rust panic inside the extension, for the test that the interpreter survives one
+/// (pyo3 turns it into `pyo3_runtime.PanicException`; the crate builds with panic = "unwind").
+#[pyfunction]
+fn _panic_for_test() {
+    panic!("deliberate panic for the interpreter-survives test");
+}
+
+/// The state layout as a name → (start, stop) table.
+fn state_layout<'py>(py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    let d = pyo3::types::PyDict::new(py);
+    for (name, a, b) in crate::state::LAYOUT {
+        d.set_item(name, (a, b))?;
+    }
+    Ok(d)
+}
+
+/// A symmetric standing state at rest (30,): R_B = I, knees at `phi_k`, hips chosen so that
+/// the whole-robot CoM is exactly above the line through the feet, soles `clearance` m above
+/// the terrain (use clearance = -m g / (2 k_gp) for the static sink of the ground).
+#[pyfunction]
+#[pyo3(signature = (params = None, phi_k = crate::pose::URDF_ZERO_KNEE, clearance = 0.0, terrain = None))]
+fn standing_state<'py>(py: Python<'py>, params: Option<PyRef<'py, params::PyParams>>, phi_k: f64, clearance: f64, terrain: Option<PyRef<'py, model::PyTerrain>>) -> PyResult<Bound<'py, numpy::PyArrayDyn<f64>>> {
+    use errors::IntoPyResult;
+    let p = params.map(|p| p.inner).unwrap_or_default();
+    let m = crate::dynamics::Model::new(p, terrain.map(|t| t.inner).unwrap_or_default()).py()?;
+    let x = crate::pose::standing_state(&m, phi_k, clearance).py()?;
+    arrays::array(py, x.to_array().to_vec(), &[crate::state::NX])
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::register(m)?;
+    m.add_class::<params::PyParams>()?;
+    m.add_class::<model::PyModel>()?;
+    m.add_class::<model::PyTerrain>()?;
+    m.add_class::<model::PyPush>()?;
+    m.add_class::<model::PyTrajectory>()?;
+    m.add_class::<model::PySimulator>()?;
+    m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
+    m.add_function(wrap_pyfunction!(standing_state, m)?)?;
+    m.add("STATE_LAYOUT", state_layout(m.py())?)?;
+    m.add("STATE_SIZE", crate::state::NX)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

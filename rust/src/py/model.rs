@@ -1,0 +1,660 @@
+//! `HarpyModel`, `Terrain`, `Push`, `Trajectory` and `Simulator`: thin wrappers over the core.
+//! Every array method takes one state (30,) or a stack (N, 30) and answers in kind.
+
+use super::arrays::{array, common_len, fixed, fixed_or_zero, item_or_stack, out_shape, scalar};
+use super::errors::{IntoPyResult, SimulationError, input_err, to_py};
+use super::params::PyParams;
+use crate::dynamics::{Inputs, Model};
+use crate::error::HarpyError;
+use crate::integrate::Method;
+use crate::kinematics::{Chain, generalized_force};
+use crate::rom;
+use crate::sim::{self, Push, SimulatorCore, Status};
+use crate::state::{NX, State};
+use crate::terrain::Terrain;
+use nalgebra::Vector3;
+use numpy::PyArrayDyn;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+/// Stacks longer than this are evaluated with the GIL released.
+const DETACH_ABOVE: usize = 512;
+
+#[pyclass(name = "Terrain", module = "harpy_rs", frozen, eq)]
+#[derive(Clone, PartialEq)]
+pub struct PyTerrain {
+    pub inner: Terrain,
+}
+
+#[pymethods]
+impl PyTerrain {
+    /// Horizontal ground z = height (the default, height 0).
+    #[staticmethod]
+    #[pyo3(signature = (height = 0.0))]
+    fn flat(height: f64) -> PyResult<Self> {
+        let t = Terrain::Flat { height };
+        t.validate().py()?;
+        Ok(PyTerrain { inner: t })
+    }
+
+    /// Plane z = height + slope_x·x + slope_y·y.
+    #[staticmethod]
+    #[pyo3(signature = (slope_x = 0.0, slope_y = 0.0, height = 0.0))]
+    fn slope(slope_x: f64, slope_y: f64, height: f64) -> PyResult<Self> {
+        let t = Terrain::Slope { height, slope_x, slope_y };
+        t.validate().py()?;
+        Ok(PyTerrain { inner: t })
+    }
+
+    /// Ground height at (x, y), m.
+    fn height(&self, x: f64, y: f64) -> f64 {
+        self.inner.height(x, y)
+    }
+
+    fn __repr__(&self) -> String {
+        match self.inner {
+            Terrain::Flat { height } => format!("Terrain.flat(height={height})"),
+            Terrain::Slope { height, slope_x, slope_y } => format!("Terrain.slope(slope_x={slope_x}, slope_y={slope_y}, height={height})"),
+        }
+    }
+}
+
+/// A force over a time window at a point of the body (inertial force, N).
+#[pyclass(name = "Push", module = "harpy_rs", frozen)]
+#[derive(Clone)]
+pub struct PyPush {
+    pub inner: Push,
+}
+
+#[pymethods]
+impl PyPush {
+    /// `point` is "body" (the body CoM p_B) or a (3,) offset from p_B in the body frame, m.
+    #[new]
+    #[pyo3(signature = (force, point = None, *, t0, duration))]
+    fn new(force: &Bound<'_, PyAny>, point: Option<&Bound<'_, PyAny>>, t0: f64, duration: f64) -> PyResult<Self> {
+        let f = fixed::<3>(force, "force", &[3])?;
+        let pt = match point {
+            None => [0.0; 3],
+            Some(p) if p.is_none() => [0.0; 3],
+            Some(p) => match p.extract::<String>() {
+                Ok(s) if s == "body" => [0.0; 3],
+                Ok(s) => return Err(input_err("point", "\"body\" or a (3,) body-frame offset", format!("{s:?}"))),
+                Err(_) => fixed::<3>(p, "point", &[3])?,
+            },
+        };
+        let push = Push { force: Vector3::from(f), point: Vector3::from(pt), t0, duration };
+        push.validate("Push").py()?;
+        Ok(PyPush { inner: push })
+    }
+
+    #[getter]
+    fn force<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        array(py, self.inner.force.as_slice().to_vec(), &[3])
+    }
+    #[getter]
+    fn point<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        array(py, self.inner.point.as_slice().to_vec(), &[3])
+    }
+    #[getter]
+    fn t0(&self) -> f64 {
+        self.inner.t0
+    }
+    #[getter]
+    fn duration(&self) -> f64 {
+        self.inner.duration
+    }
+    /// Impulse force × duration, N·s.
+    #[getter]
+    fn impulse<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        array(py, (self.inner.force * self.inner.duration).as_slice().to_vec(), &[3])
+    }
+
+    fn __repr__(&self) -> String {
+        let f = self.inner.force;
+        format!("Push(force=[{}, {}, {}], t0={}, duration={})", f.x, f.y, f.z, self.inner.t0, self.inner.duration)
+    }
+}
+
+pub fn pushes_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Push>> {
+    let mut out = Vec::new();
+    if let Some(seq) = obj {
+        if seq.is_none() {
+            return Ok(out);
+        }
+        for (i, item) in seq.try_iter()?.enumerate() {
+            let item = item?;
+            let p = item.cast::<PyPush>().map_err(|_| input_err(format!("pushes[{i}]"), "a harpy_rs.Push", item.get_type().name().map(|n| n.to_string()).unwrap_or_default()))?;
+            out.push(p.get().inner);
+        }
+    }
+    Ok(out)
+}
+
+/// Open-loop trajectory: arrays t (n,), x (n, 30), u_ground (n, 6); status and message.
+#[pyclass(name = "Trajectory", module = "harpy_rs", frozen)]
+pub struct PyTrajectory {
+    #[pyo3(get)]
+    t: Py<PyArrayDyn<f64>>,
+    #[pyo3(get)]
+    x: Py<PyArrayDyn<f64>>,
+    /// Ground forces applied over the step starting at each sample, [f_FL, f_FR] (n, 6).
+    #[pyo3(get)]
+    u_ground: Py<PyArrayDyn<f64>>,
+    /// "ok", "diverged", "step_too_large" or "interrupted".
+    #[pyo3(get)]
+    status: String,
+    #[pyo3(get)]
+    message: String,
+    #[pyo3(get)]
+    method: String,
+    #[pyo3(get)]
+    dt: f64,
+}
+
+#[pymethods]
+impl PyTrajectory {
+    fn __len__(&self, py: Python<'_>) -> usize {
+        self.t.bind(py).len().unwrap_or(0)
+    }
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!("Trajectory(n={}, method={:?}, dt={}, status={:?})", self.__len__(py), self.method, self.dt, self.status)
+    }
+}
+
+#[pyclass(name = "HarpyModel", module = "harpy_rs", frozen)]
+pub struct PyModel {
+    pub model: Model,
+    params: Py<PyParams>,
+}
+
+/// Parses x as one state or a stack of validated states.
+fn states(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<(Vec<State>, Option<usize>)> {
+    let (data, n) = item_or_stack(obj, field, &[NX])?;
+    let mut out = Vec::with_capacity(n.unwrap_or(1));
+    for (i, chunk) in data.chunks_exact(NX).enumerate() {
+        let name = if n.is_some() { format!("{field}[{i}]") } else { field.to_string() };
+        out.push(State::from_slice(&name, chunk).py()?);
+    }
+    Ok((out, n))
+}
+
+/// Optional per-state input of `k` numbers: None → zeros, (k,) → shared, (N, k) → per state.
+fn per_state(obj: Option<&Bound<'_, PyAny>>, field: &str, k: usize) -> PyResult<(Vec<f64>, Option<usize>)> {
+    match obj {
+        Some(o) if !o.is_none() => item_or_stack(o, field, &[k]),
+        _ => Ok((vec![0.0; k], None)),
+    }
+}
+
+fn row(data: &[f64], n: Option<usize>, i: usize, k: usize) -> &[f64] {
+    if n.is_some() { &data[i * k..(i + 1) * k] } else { &data[..k] }
+}
+
+fn inputs_from(uj: &[f64], ut: &[f64]) -> Inputs {
+    let mut joint = [0.0; 6];
+    joint.copy_from_slice(uj);
+    Inputs { joint, thrust: [Vector3::new(ut[0], ut[1], ut[2]), Vector3::new(ut[3], ut[4], ut[5])] }
+}
+
+fn ground_from(ug: &[f64]) -> [Vector3<f64>; 2] {
+    [Vector3::new(ug[0], ug[1], ug[2]), Vector3::new(ug[3], ug[4], ug[5])]
+}
+
+/// Evaluates `f` per item (GIL released for long stacks), stopping at the first error.
+fn map_items<T: Send>(py: Python<'_>, n: usize, f: impl Fn(usize) -> crate::error::Result<T> + Sync) -> PyResult<Vec<T>> {
+    let run = || (0..n).map(&f).collect::<crate::error::Result<Vec<T>>>();
+    if n > DETACH_ABOVE { py.detach(run).py() } else { run().py() }
+}
+
+impl PyModel {
+    fn flat_map<const K: usize>(&self, py: Python<'_>, x: &Bound<'_, PyAny>, inner: &[usize], f: impl Fn(&Model, &State) -> [f64; K] + Sync) -> PyResult<Py<PyAny>> {
+        let (xs, n) = states(x, "x")?;
+        let m = &self.model;
+        let rows = map_items(py, xs.len(), |i| Ok(f(m, &xs[i])))?;
+        let data: Vec<f64> = rows.into_iter().flatten().collect();
+        Ok(array(py, data, &out_shape(n, inner))?.into_any().unbind())
+    }
+}
+
+#[pymethods]
+impl PyModel {
+    #[new]
+    #[pyo3(signature = (params = None, terrain = None))]
+    fn new(py: Python<'_>, params: Option<Py<PyParams>>, terrain: Option<PyRef<'_, PyTerrain>>) -> PyResult<Self> {
+        let params = match params {
+            Some(p) => p,
+            None => Py::new(py, PyParams { inner: crate::params::Params::harpy() })?,
+        };
+        let t = terrain.map(|t| t.inner).unwrap_or_default();
+        let model = Model::new(params.get().inner, t).py()?;
+        Ok(PyModel { model, params })
+    }
+
+    #[getter]
+    fn params(&self, py: Python<'_>) -> Py<PyParams> {
+        self.params.clone_ref(py)
+    }
+
+    #[getter]
+    fn terrain(&self) -> PyTerrain {
+        PyTerrain { inner: self.model.terrain }
+    }
+
+    /// Mass matrix M(x), (12, 12) or (N, 12, 12), in the DESIGN.md layout.
+    fn mass_matrix(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.flat_map::<144>(py, x, &[12, 12], |m, s| {
+            let mm = m.mass_matrix(s);
+            let mut o = [0.0; 144];
+            for i in 0..12 {
+                for j in 0..12 {
+                    o[12 * i + j] = mm[(i, j)];
+                }
+            }
+            o
+        })
+    }
+
+    /// Bias h(x) (velocity products and gravity), (12,) or (N, 12).
+    fn bias(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.flat_map::<12>(py, x, &[12], |m, s| {
+            let mut o = [0.0; 12];
+            o.copy_from_slice(m.bias(s).as_slice());
+            o
+        })
+    }
+
+    /// Input matrices (B_j, B_t, B_g) of M a + h = B_j u_j + B_t u_t + B_g u_g, each (12, 6).
+    fn input_matrices(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        let out: Vec<Py<PyAny>> = (0..3)
+            .map(|which| {
+                self.flat_map::<72>(py, x, &[12, 6], move |m, s| {
+                    let (bj, bt, bg) = m.input_matrices(s);
+                    let b = [bj, bt, bg][which];
+                    let mut o = [0.0; 72];
+                    for i in 0..12 {
+                        for j in 0..6 {
+                            o[6 * i + j] = b[(i, j)];
+                        }
+                    }
+                    o
+                })
+            })
+            .collect::<PyResult<_>>()?;
+        Ok(PyTuple::new(py, out)?.into_any().unbind())
+    }
+
+    /// Accelerations a (12,) from M a + h = B_j u_joint + B_t u_thrust + B_g u_ground.
+    /// u_ground None: from the ground model at x. Inputs may be shared (k,) or per state (N, k).
+    #[pyo3(signature = (x, u_joint = None, u_thrust = None, u_ground = None))]
+    fn accelerations(&self, py: Python<'_>, x: &Bound<'_, PyAny>, u_joint: Option<&Bound<'_, PyAny>>, u_thrust: Option<&Bound<'_, PyAny>>, u_ground: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
+        let (xs, nx) = states(x, "x")?;
+        let (uj, nj) = per_state(u_joint, "u_joint", 6)?;
+        let (ut, nt) = per_state(u_thrust, "u_thrust", 6)?;
+        let given_ground = u_ground.is_some_and(|g| !g.is_none());
+        let (ug, ng) = per_state(u_ground, "u_ground", 6)?;
+        let n = common_len(&[("x", nx), ("u_joint", nj), ("u_thrust", nt), ("u_ground", ng)])?;
+        let count = n.unwrap_or(1);
+        if nx.is_none() && n.is_some() {
+            return Err(input_err("x", "a stack (N, 30) when the inputs are stacks", "a single state"));
+        }
+        let m = &self.model;
+        let rows = map_items(py, count, |i| {
+            let u = inputs_from(row(&uj, nj, i, 6), row(&ut, nt, i, 6));
+            let g = ground_from(row(&ug, ng, i, 6));
+            m.forward(&xs[i], &u, if given_ground { Some(&g) } else { None }, &[]).map(|r| r.accel)
+        })?;
+        let data: Vec<f64> = rows.iter().flat_map(|a| a.iter().copied()).collect();
+        Ok(array(py, data, &out_shape(n, &[12]))?.into_any().unbind())
+    }
+
+    /// ẋ (30,) with ground forces from the ground model.
+    #[pyo3(signature = (x, u_joint = None, u_thrust = None))]
+    fn state_derivative(&self, py: Python<'_>, x: &Bound<'_, PyAny>, u_joint: Option<&Bound<'_, PyAny>>, u_thrust: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
+        let (xs, nx) = states(x, "x")?;
+        let (uj, nj) = per_state(u_joint, "u_joint", 6)?;
+        let (ut, nt) = per_state(u_thrust, "u_thrust", 6)?;
+        let n = common_len(&[("x", nx), ("u_joint", nj), ("u_thrust", nt)])?;
+        if nx.is_none() && n.is_some() {
+            return Err(input_err("x", "a stack (N, 30) when the inputs are stacks", "a single state"));
+        }
+        let m = &self.model;
+        let rows = map_items(py, n.unwrap_or(1), |i| {
+            let u = inputs_from(row(&uj, nj, i, 6), row(&ut, nt, i, 6));
+            m.forward(&xs[i], &u, None, &[]).map(|r| crate::dynamics::state_derivative(&xs[i], &r.accel))
+        })?;
+        let data: Vec<f64> = rows.into_iter().flatten().collect();
+        Ok(array(py, data, &out_shape(n, &[NX]))?.into_any().unbind())
+    }
+
+    /// Ground forces [f_FL, f_FR] (6,) of the compliant law at x (inertial, N).
+    fn ground_forces(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.flat_map::<6>(py, x, &[6], |m, s| {
+            let g = m.ground_forces(s);
+            [g[0].x, g[0].y, g[0].z, g[1].x, g[1].y, g[1].z]
+        })
+    }
+
+    /// Named points (inertial, m): body, pelvis_l/r, hip_l/r, knee_l/r, foot_l/r, thruster_l/r.
+    fn points<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+        let (xs, n) = states(x, "x")?;
+        let pts: Vec<_> = xs.iter().map(|s| self.model.points(s)).collect();
+        let d = PyDict::new(py);
+        let put = |name: &str, get: &dyn Fn(&crate::dynamics::Points) -> Vector3<f64>| -> PyResult<()> {
+            let data: Vec<f64> = pts.iter().flat_map(|p| get(p).as_slice().to_vec()).collect();
+            d.set_item(name, array(py, data, &out_shape(n, &[3]))?)
+        };
+        put("body", &|p| p.body)?;
+        for (s, suf) in [(0, "l"), (1, "r")] {
+            put(&format!("pelvis_{suf}"), &|p| p.legs[s].pelvis)?;
+            put(&format!("hip_{suf}"), &|p| p.legs[s].hip)?;
+            put(&format!("knee_{suf}"), &|p| p.legs[s].knee)?;
+            put(&format!("foot_{suf}"), &|p| p.legs[s].foot)?;
+            put(&format!("thruster_{suf}"), &|p| p.legs[s].thruster)?;
+        }
+        Ok(d)
+    }
+
+    /// World-frame Jacobians (3, 12) of foot_l/r and thruster_l/r: ṗ = J [ω_B^B, ṗ_B, joint rates].
+    fn jacobians<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+        let (xs, n) = states(x, "x")?;
+        let d = PyDict::new(py);
+        for (name, s, foot) in [("foot_l", 0, true), ("foot_r", 1, true), ("thruster_l", 0, false), ("thruster_r", 1, false)] {
+            let mut data = Vec::with_capacity(xs.len() * 36);
+            for st in &xs {
+                let fr = self.model.frame(st);
+                let (chain, r) = if foot { (Chain::Thigh(s), fr.kin.legs[s].r_f) } else { (Chain::Body, self.model.geo.lt[s]) };
+                let mut j = [[0.0; 12]; 3];
+                for axis in 0..3 {
+                    // Row `axis` of J is the generalized force of a unit force along that axis.
+                    let col = generalized_force(&fr.kin, chain, &r, &(st.r.transpose() * Vector3::ith(axis, 1.0)));
+                    let lin = st.r * Vector3::new(col[3], col[4], col[5]);
+                    j[axis][..3].copy_from_slice(&col[..3]);
+                    j[axis][3..6].copy_from_slice(lin.as_slice());
+                    j[axis][6..10].copy_from_slice(&col[6..10]);
+                    if foot {
+                        j[axis][10 + s] = (st.r * fr.kin.legs[s].dr_f_dphik)[axis];
+                    }
+                }
+                data.extend(j.iter().flatten());
+            }
+            d.set_item(name, array(py, data, &out_shape(n, &[3, 12]))?)?;
+        }
+        Ok(d)
+    }
+
+    /// (kinetic, potential) energy, J; floats, or two (N,) arrays for a stack.
+    fn energy(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.pair(py, x, |m, s| {
+            let (k, v) = m.energy(s);
+            ([k], [v])
+        })
+    }
+
+    /// Whole-robot CoM (position, velocity), inertial.
+    fn com(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.pair(py, x, |m, s| {
+            let (c, v) = m.com(s);
+            ([c.x, c.y, c.z], [v.x, v.y, v.z])
+        })
+    }
+
+    /// (linear momentum, angular momentum about the whole-robot CoM), inertial.
+    fn momentum(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.pair(py, x, |m, s| {
+            let (l, h) = m.momentum(s);
+            ([l.x, l.y, l.z], [h.x, h.y, h.z])
+        })
+    }
+
+    /// Knee torques the actuators supply, (2,) N·m: they balance the ground force on the
+    /// massless lower legs. u_ground None: from the ground model at x.
+    #[pyo3(signature = (x, u_ground = None))]
+    fn knee_torques(&self, py: Python<'_>, x: &Bound<'_, PyAny>, u_ground: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
+        let (xs, nx) = states(x, "x")?;
+        let given = u_ground.is_some_and(|g| !g.is_none());
+        let (ug, ng) = per_state(u_ground, "u_ground", 6)?;
+        let n = common_len(&[("x", nx), ("u_ground", ng)])?;
+        if nx.is_none() && n.is_some() {
+            return Err(input_err("x", "a stack (N, 30) when u_ground is a stack", "a single state"));
+        }
+        let mut data = Vec::with_capacity(2 * xs.len());
+        for i in 0..n.unwrap_or(1) {
+            let g = if given { ground_from(row(&ug, ng, i, 6)) } else { self.model.ground_forces(&xs[i]) };
+            data.extend(self.model.knee_torques(&xs[i], &g));
+        }
+        Ok(array(py, data, &out_shape(n, &[2]))?.into_any().unbind())
+    }
+
+    /// Centre of pressure c = λ_L p_FL + λ_R p_FR (λ_i = f_iz / Σ f_z) from the ground model.
+    /// One state: a (3,) array, or None in flight. A stack: a numpy masked array (N, 3),
+    /// masked where the robot is in flight (never NaN).
+    fn cop(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        let (xs, n) = states(x, "x")?;
+        let vals: Vec<Option<Vector3<f64>>> = xs
+            .iter()
+            .map(|s| {
+                let p = self.model.points(s);
+                rom::cop(&[p.legs[0].foot, p.legs[1].foot], &self.model.ground_forces(s))
+            })
+            .collect();
+        match n {
+            None => Ok(match vals[0] {
+                Some(c) => array(py, c.as_slice().to_vec(), &[3])?.into_any().unbind(),
+                None => py.None(),
+            }),
+            Some(n) => {
+                let data: Vec<f64> = vals.iter().flat_map(|c| c.unwrap_or_default().as_slice().to_vec()).collect();
+                let mask: Vec<bool> = vals.iter().flat_map(|c| [c.is_none(); 3]).collect();
+                let np = py.import("numpy")?;
+                let mask = np.call_method1("array", (mask,))?.call_method1("reshape", ((n, 3),))?;
+                let ma = np.getattr("ma")?.call_method1("MaskedArray", (array(py, data, &[n, 3])?, mask))?;
+                Ok(ma.unbind())
+            }
+        }
+    }
+
+    /// Open-loop simulation from x0 for `duration` s with step dt. u_joint/u_thrust: None
+    /// (zeros), one (6,) vector held, or one row per step (n_steps, 6). method "rk4" or
+    /// "semi_implicit". Returns a Trajectory; a blow-up ends it with a status, never raises.
+    #[pyo3(signature = (x0, duration, dt, u_joint = None, u_thrust = None, method = "rk4", pushes = None, record_every = 1))]
+    #[allow(clippy::too_many_arguments)]
+    fn simulate(&self, py: Python<'_>, x0: &Bound<'_, PyAny>, duration: &Bound<'_, PyAny>, dt: &Bound<'_, PyAny>, u_joint: Option<&Bound<'_, PyAny>>, u_thrust: Option<&Bound<'_, PyAny>>, method: &str, pushes: Option<&Bound<'_, PyAny>>, record_every: usize) -> PyResult<PyTrajectory> {
+        let x = State::from_slice("x0", &fixed::<NX>(x0, "x0", &[NX])?).py()?;
+        let duration = scalar(duration, "duration")?;
+        let dt = scalar(dt, "dt")?;
+        if duration < 0.0 {
+            return Err(input_err("duration", "a duration >= 0 s", duration));
+        }
+        let method = Method::parse(method).py()?;
+        let stepper = crate::integrate::Stepper::new(method, dt).py()?;
+        if record_every == 0 {
+            return Err(input_err("record_every", "an integer >= 1", 0));
+        }
+        let n_steps = (duration / dt).round() as usize;
+        let schedule = |obj: Option<&Bound<'_, PyAny>>, field: &str| -> PyResult<(Vec<f64>, bool)> {
+            let (data, n) = per_state(obj, field, 6)?;
+            match n {
+                None => Ok((data, false)),
+                Some(k) if k == n_steps => Ok((data, true)),
+                Some(k) => Err(input_err(field, format!("shape (6,) or ({n_steps}, 6) (one row per step)"), format!("shape ({k}, 6)"))),
+            }
+        };
+        let (uj, uj_seq) = schedule(u_joint, "u_joint")?;
+        let (ut, ut_seq) = schedule(u_thrust, "u_thrust")?;
+        let pushes = pushes_from(pushes)?;
+        let model = &self.model;
+        let traj = py.detach(|| {
+            let inputs = |k: usize| {
+                let a = if uj_seq { &uj[6 * k..6 * k + 6] } else { &uj[..6] };
+                let b = if ut_seq { &ut[6 * k..6 * k + 6] } else { &ut[..6] };
+                inputs_from(a, b)
+            };
+            let mut interrupt = || Python::attach(|py| py.check_signals().is_err());
+            sim::simulate(model, &x, n_steps, &stepper, &inputs, &pushes, record_every, &mut interrupt)
+        });
+        if traj.status == Status::Interrupted {
+            return Err(to_py(HarpyError::Interrupted));
+        }
+        let n = traj.len();
+        Ok(PyTrajectory {
+            t: array(py, traj.t, &[n])?.unbind(),
+            x: array(py, traj.x, &[n, NX])?.unbind(),
+            u_ground: array(py, traj.ground, &[n, 6])?.unbind(),
+            status: traj.status.name().into(),
+            message: traj.message,
+            method: method.name().into(),
+            dt,
+        })
+    }
+}
+
+impl PyModel {
+    fn pair<const A: usize, const B: usize>(&self, py: Python<'_>, x: &Bound<'_, PyAny>, f: impl Fn(&Model, &State) -> ([f64; A], [f64; B]) + Sync) -> PyResult<Py<PyAny>> {
+        let (xs, n) = states(x, "x")?;
+        let m = &self.model;
+        let rows = map_items(py, xs.len(), |i| Ok(f(m, &xs[i])))?;
+        let a: Vec<f64> = rows.iter().flat_map(|r| r.0).collect();
+        let b: Vec<f64> = rows.iter().flat_map(|r| r.1).collect();
+        let conv = |v: Vec<f64>, k: usize| -> PyResult<Py<PyAny>> {
+            if k == 1 && n.is_none() {
+                Ok(v[0].into_pyobject(py)?.into_any().unbind())
+            } else if k == 1 {
+                Ok(array(py, v, &out_shape(n, &[]))?.into_any().unbind())
+            } else {
+                Ok(array(py, v, &out_shape(n, &[k]))?.into_any().unbind())
+            }
+        };
+        Ok(PyTuple::new(py, [conv(a, A)?, conv(b, B)?])?.into_any().unbind())
+    }
+}
+
+/// A stepping simulator for a controller written in Python: `sim.step(u_joint, u_thrust)`.
+#[pyclass(name = "Simulator", module = "harpy_rs")]
+pub struct PySimulator {
+    core: SimulatorCore,
+}
+
+#[pymethods]
+impl PySimulator {
+    /// Default method "semi_implicit" (stable on the stiff friction at 1 ms steps).
+    #[new]
+    #[pyo3(signature = (params, x0, dt, method = "semi_implicit", terrain = None))]
+    fn new(params: PyRef<'_, PyParams>, x0: &Bound<'_, PyAny>, dt: &Bound<'_, PyAny>, method: &str, terrain: Option<PyRef<'_, PyTerrain>>) -> PyResult<Self> {
+        let model = Model::new(params.inner, terrain.map(|t| t.inner).unwrap_or_default()).py()?;
+        let x = State::from_slice("x0", &fixed::<NX>(x0, "x0", &[NX])?).py()?;
+        let dt = scalar(dt, "dt")?;
+        Ok(PySimulator { core: SimulatorCore::new(model, x, dt, Method::parse(method).py()?).py()? })
+    }
+
+    /// Advances n steps with the inputs held and returns the new state (30,). On a blow-up
+    /// the state stays at the last good one and SimulationError is raised (with .status, .t,
+    /// .state).
+    #[pyo3(signature = (u_joint = None, u_thrust = None, n = 1, pushes = None))]
+    fn step<'py>(&mut self, py: Python<'py>, u_joint: Option<&Bound<'py, PyAny>>, u_thrust: Option<&Bound<'py, PyAny>>, n: usize, pushes: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        if self.core.status != Status::Ok {
+            return Err(self.failure(py));
+        }
+        let uj = fixed_or_zero::<6>(u_joint, "u_joint")?;
+        let ut = fixed_or_zero::<6>(u_thrust, "u_thrust")?;
+        let u = inputs_from(&uj, &ut);
+        let pushes = pushes_from(pushes)?;
+        if n > 64 {
+            let core = &mut self.core;
+            py.detach(|| {
+                let mut interrupt = || Python::attach(|py| py.check_signals().is_err());
+                core.step(&u, n, &pushes, &mut interrupt)
+            });
+        } else {
+            self.core.step(&u, n, &pushes, &mut || false);
+        }
+        match self.core.status {
+            Status::Ok => self.x(py),
+            Status::Interrupted => {
+                self.core.status = Status::Ok;
+                Err(to_py(HarpyError::Interrupted))
+            }
+            _ => Err(self.failure(py)),
+        }
+    }
+
+    /// Current state (30,), a copy.
+    #[getter]
+    fn x<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        array(py, self.core.x.to_array().to_vec(), &[NX])
+    }
+
+    /// Current time, s.
+    #[getter]
+    fn t(&self) -> f64 {
+        self.core.time()
+    }
+
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.core.stepper.dt
+    }
+
+    #[getter]
+    fn method(&self) -> &'static str {
+        self.core.stepper.method.name()
+    }
+
+    /// Ground forces [f_FL, f_FR] (6,) applied over the last step.
+    #[getter]
+    fn ground_forces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let g = self.core.last.ground;
+        array(py, vec![g[0].x, g[0].y, g[0].z, g[1].x, g[1].y, g[1].z], &[6])
+    }
+
+    /// "ok", or why the simulator stopped.
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.core.status.name()
+    }
+
+    #[getter]
+    fn message(&self) -> String {
+        self.core.message.clone()
+    }
+
+    /// Restarts from x0 at t = 0 (keeps params, dt and method).
+    fn reset(&mut self, x0: &Bound<'_, PyAny>) -> PyResult<()> {
+        let x = State::from_slice("x0", &fixed::<NX>(x0, "x0", &[NX])?).py()?;
+        self.core.x = x;
+        self.core.k = 0;
+        self.core.status = Status::Ok;
+        self.core.message.clear();
+        self.core.last = Default::default();
+        Ok(())
+    }
+
+    /// An independent copy (for branching rollouts).
+    fn copy(&self) -> Self {
+        PySimulator { core: self.core.clone() }
+    }
+
+    fn __copy__(&self) -> Self {
+        self.copy()
+    }
+
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.copy()
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Simulator(t={:.4}, dt={}, method={:?}, status={:?})", self.core.time(), self.core.stepper.dt, self.core.stepper.method.name(), self.core.status.name())
+    }
+}
+
+impl PySimulator {
+    fn failure(&self, py: Python<'_>) -> PyErr {
+        let err = SimulationError::new_err(self.core.message.clone());
+        let v = err.value(py);
+        let _ = v.setattr("status", self.core.status.name());
+        let _ = v.setattr("t", self.core.time());
+        if let Ok(x) = array(py, self.core.x.to_array().to_vec(), &[NX]) {
+            let _ = v.setattr("state", x);
+        }
+        err
+    }
+}

@@ -1,0 +1,259 @@
+//! `harpy_rs.Params`: frozen parameter set with the paper's names.
+
+use super::arrays::{array, as_f64, scalar};
+use super::errors::{IntoPyResult, input_err};
+use crate::params::{ParamValue, Params};
+use numpy::PyUntypedArrayMethods;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+#[pyclass(name = "Params", module = "harpy_rs", frozen, eq)]
+#[derive(Clone, PartialEq)]
+pub struct PyParams {
+    pub inner: Params,
+}
+
+fn value_to_py<'py>(py: Python<'py>, v: ParamValue, as_lists: bool) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        ParamValue::Scalar(x) => x.into_pyobject(py)?.into_any(),
+        ParamValue::Vec3(a) if as_lists => PyList::new(py, a)?.into_any(),
+        ParamValue::Vec3(a) => array(py, a.to_vec(), &[3])?.into_any(),
+        ParamValue::Mat3(m) if as_lists => PyList::new(py, m.iter().map(|r| r.to_vec()))?.into_any(),
+        ParamValue::Mat3(m) => array(py, m.iter().flatten().copied().collect(), &[3, 3])?.into_any(),
+    })
+}
+
+/// Converts a Python value to the kind the named parameter has, naming the field on error.
+fn value_from_py(p: &Params, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<ParamValue> {
+    let kind = p.get(name).py()?;
+    Ok(match kind {
+        ParamValue::Scalar(_) => ParamValue::Scalar(scalar(obj, name)?),
+        ParamValue::Vec3(_) | ParamValue::Mat3(_) => {
+            let a = as_f64(obj, name)?;
+            let want: &[usize] = if matches!(kind, ParamValue::Vec3(_)) { &[3] } else { &[3, 3] };
+            if a.shape() != want {
+                return Err(input_err(name, format!("shape {want:?}"), format!("shape {:?}", a.shape())));
+            }
+            let v: Vec<f64> = a.as_array().iter().copied().collect();
+            if let Some(i) = v.iter().position(|c| !c.is_finite()) {
+                return Err(input_err(format!("{name}[{i}]"), "a finite number", v[i]));
+            }
+            if v.len() == 3 {
+                ParamValue::Vec3([v[0], v[1], v[2]])
+            } else {
+                ParamValue::Mat3([[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]])
+            }
+        }
+    })
+}
+
+impl PyParams {
+    fn field<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        value_to_py(py, self.inner.get(name).py()?, false)
+    }
+
+    fn with_updates(base: Params, updates: &Bound<'_, PyDict>) -> PyResult<Params> {
+        let mut p = base;
+        for (k, v) in updates.iter() {
+            let name: String = k.extract().map_err(|_| input_err("parameter name", "a string", k.repr().map(|r| r.to_string()).unwrap_or_default()))?;
+            let value = value_from_py(&p, &name, &v)?;
+            p.set(&name, value).py()?;
+        }
+        p.validate().py()?;
+        Ok(p)
+    }
+}
+
+#[pymethods]
+impl PyParams {
+    /// Parameters of the real robot (preset "harpy"); keyword overrides allowed.
+    #[new]
+    #[pyo3(signature = (**overrides))]
+    fn new(overrides: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let p = match overrides {
+            Some(d) => Self::with_updates(Params::harpy(), d)?,
+            None => Params::harpy(),
+        };
+        Ok(PyParams { inner: p })
+    }
+
+    /// The default parameters: preset "harpy" (the real robot's geometry).
+    #[staticmethod]
+    fn default() -> Self {
+        PyParams { inner: Params::harpy() }
+    }
+
+    /// A named preset: "harpy" (default) or "lab" (the robot lab's MATLAB values).
+    #[staticmethod]
+    fn preset(name: &str) -> PyResult<Self> {
+        Ok(PyParams { inner: Params::preset(name).py()? })
+    }
+
+    /// A copy with some fields changed; the result is validated.
+    #[pyo3(signature = (**changes))]
+    fn replace(&self, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        Ok(PyParams { inner: match changes { Some(d) => Self::with_updates(self.inner, d)?, None => self.inner } })
+    }
+
+    /// All fields as plain Python numbers and nested lists (JSON/TOML friendly).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for name in Params::names() {
+            d.set_item(*name, value_to_py(py, self.inner.get(name).py()?, true)?)?;
+        }
+        Ok(d)
+    }
+
+    /// From a dict of fields; keys not given come from the preset `base`. Unknown keys raise.
+    #[staticmethod]
+    #[pyo3(signature = (d, base = "harpy"))]
+    fn from_dict(d: &Bound<'_, PyDict>, base: &str) -> PyResult<Self> {
+        Ok(PyParams { inner: Self::with_updates(Params::preset(base).py()?, d)? })
+    }
+
+    /// From a TOML file: fields at the top level or in a [params] table, with an optional
+    /// `preset = "lab"` key naming the base.
+    #[staticmethod]
+    fn from_toml(py: Python<'_>, path: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let tomllib = py.import("tomllib")?;
+        let text = py.import("pathlib")?.getattr("Path")?.call1((path,))?.call_method0("read_text")?;
+        let doc = tomllib.call_method1("loads", (text,))?.cast_into::<PyDict>()?;
+        let table = match doc.get_item("params")? {
+            Some(t) => t.cast_into::<PyDict>()?,
+            None => doc,
+        };
+        let base: String = match table.get_item("preset")? {
+            Some(b) => b.extract()?,
+            None => "harpy".into(),
+        };
+        let fields = table.copy()?;
+        if fields.contains("preset")? {
+            fields.del_item("preset")?;
+        }
+        Self::from_dict(&fields, &base)
+    }
+
+    /// Total mass m_b + 2 (m_h + m_k), kg.
+    #[getter]
+    fn total_mass(&self) -> f64 {
+        self.inner.total_mass()
+    }
+
+    /// Names of all fields.
+    #[staticmethod]
+    fn field_names() -> Vec<&'static str> {
+        Params::names().to_vec()
+    }
+
+    // One getter per field, so attributes are real (introspection, stubs, completion).
+    #[getter]
+    fn g<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "g")
+    }
+    #[getter]
+    fn m_b<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "m_b")
+    }
+    #[getter]
+    fn m_h<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "m_h")
+    }
+    #[getter]
+    fn m_k<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "m_k")
+    }
+    #[getter]
+    fn i_b<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "i_b")
+    }
+    #[getter]
+    fn i_h<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "i_h")
+    }
+    #[getter]
+    fn i_k<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "i_k")
+    }
+    #[getter]
+    fn l1<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "l1")
+    }
+    #[getter]
+    fn l2<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "l2")
+    }
+    #[getter]
+    fn l3<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "l3")
+    }
+    #[getter]
+    fn lt<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "lt")
+    }
+    #[getter]
+    fn l4a<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "l4a")
+    }
+    #[getter]
+    fn l4b<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "l4b")
+    }
+    #[getter]
+    fn k_gp<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "k_gp")
+    }
+    #[getter]
+    fn k_gd<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "k_gd")
+    }
+    #[getter]
+    fn mu_c<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "mu_c")
+    }
+    #[getter]
+    fn mu_s<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "mu_s")
+    }
+    #[getter]
+    fn mu_v<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "mu_v")
+    }
+    #[getter]
+    fn v_s<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "v_s")
+    }
+    #[getter]
+    fn friction_eps<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "friction_eps")
+    }
+    #[getter]
+    fn thrust_max<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.field(py, "thrust_max")
+    }
+
+    fn __repr__(&self) -> String {
+        let p = &self.inner;
+        format!(
+            "Params(m_b={}, m_h={}, m_k={}, l4a={}, l4b={}, k_gp={}, k_gd={:.4}, mu_s={}, mu_c={}, thrust_max={}, ...)",
+            p.m_b, p.m_h, p.m_k, p.l4a, p.l4b, p.k_gp, p.k_gd, p.mu_s, p.mu_c, p.thrust_max
+        )
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
+        let ctor = py.get_type::<PyParams>().getattr("from_dict")?;
+        Ok((ctor, (self.to_dict(py)?,)))
+    }
+
+    /// Writes the model as URDF (see docs/export.md for what the format cannot express).
+    fn to_urdf(slf: &Bound<'_, Self>, path: &Bound<'_, PyAny>) -> PyResult<()> {
+        slf.py().import("harpy_rs.export")?.call_method1("write_urdf", (slf, path))?;
+        Ok(())
+    }
+
+    /// Writes the model as MJCF for MuJoCo (see docs/export.md).
+    fn to_mjcf(slf: &Bound<'_, Self>, path: &Bound<'_, PyAny>) -> PyResult<()> {
+        slf.py().import("harpy_rs.export")?.call_method1("write_mjcf", (slf, path))?;
+        Ok(())
+    }
+}
+

@@ -1,0 +1,237 @@
+//! Runners: the open-loop simulation of `HarpyModel.simulate` and the stepping object behind
+//! `Simulator`. Closed-loop walking lives in `walk.rs` on top of the same stepper.
+
+use crate::dynamics::{BodyForce, Inputs, Model};
+use crate::error::{HarpyError, Result};
+use crate::integrate::{Method, StepFailure, StepInfo, Stepper};
+use crate::state::{NX, State};
+use nalgebra::Vector3;
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    Ok,
+    /// Non-finite or absurd state: the run stopped at the last good state.
+    Diverged,
+    /// An explicit method met stiff contact with a step above its stability bound.
+    StepTooLarge,
+    /// The walking controller detected a fall.
+    Fallen,
+    /// Ctrl-C.
+    Interrupted,
+}
+
+impl Status {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Diverged => "diverged",
+            Status::StepTooLarge => "step_too_large",
+            Status::Fallen => "fallen",
+            Status::Interrupted => "interrupted",
+        }
+    }
+}
+
+/// A force over a time window at a point of the body (DESIGN: first-class pushes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Push {
+    /// Inertial force, N.
+    pub force: Vector3<f64>,
+    /// Application point relative to p_B in the body frame, m.
+    pub point: Vector3<f64>,
+    /// Start time, s.
+    pub t0: f64,
+    /// Duration, s.
+    pub duration: f64,
+}
+
+impl Push {
+    pub fn validate(&self, field: &str) -> Result<()> {
+        crate::error::check_finite(&format!("{field}.force"), self.force.as_slice())?;
+        crate::error::check_finite(&format!("{field}.point"), self.point.as_slice())?;
+        if !self.t0.is_finite() {
+            return Err(HarpyError::input(format!("{field}.t0"), "a finite time", self.t0));
+        }
+        if !(self.duration.is_finite() && self.duration > 0.0) {
+            return Err(HarpyError::input(format!("{field}.duration"), "a finite duration > 0", self.duration));
+        }
+        Ok(())
+    }
+
+    /// Active over the step [t, t + dt) when the step's midpoint lies in [t0, t0 + duration):
+    /// the impulse is then exactly force × (whole steps), free of round-off at the edges.
+    #[inline]
+    pub fn active(&self, t: f64, dt: f64) -> bool {
+        let mid = t + 0.5 * dt;
+        mid >= self.t0 && mid < self.t0 + self.duration
+    }
+}
+
+/// Up to this many pushes act at the same instant (no allocation in the step loop).
+pub const MAX_ACTIVE_PUSHES: usize = 8;
+
+/// Collects the pushes active over the step starting at t into a fixed buffer.
+pub fn active_pushes(pushes: &[Push], t: f64, dt: f64, buf: &mut [BodyForce; MAX_ACTIVE_PUSHES]) -> usize {
+    let mut n = 0;
+    for p in pushes {
+        if n < MAX_ACTIVE_PUSHES && p.active(t, dt) {
+            buf[n] = BodyForce { force: p.force, point: p.point };
+            n += 1;
+        }
+    }
+    n
+}
+
+/// Recorded open-loop trajectory.
+#[derive(Debug, Clone)]
+pub struct Trajectory {
+    pub t: Vec<f64>,
+    /// States, row-major (n × 30).
+    pub x: Vec<f64>,
+    /// Ground forces applied over the step that starts at each sample, n × 6 ([f_FL, f_FR]);
+    /// the last sample repeats the last step's.
+    pub ground: Vec<f64>,
+    pub status: Status,
+    pub message: String,
+}
+
+impl Trajectory {
+    fn push(&mut self, t: f64, x: &State, g: &[Vector3<f64>; 2]) {
+        self.t.push(t);
+        self.x.extend_from_slice(&x.to_array());
+        self.ground.extend_from_slice(g[0].as_slice());
+        self.ground.extend_from_slice(g[1].as_slice());
+    }
+
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+}
+
+/// Steps between two checks of the interrupt callback (≈ a few ms of work).
+pub const INTERRUPT_EVERY: usize = 4096;
+
+/// Open-loop run with inputs per step (`inputs(k)`), recording every `record_every` steps and
+/// the final state. A blow-up ends the run with its status and the last good state recorded.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate(
+    model: &Model,
+    x0: &State,
+    n_steps: usize,
+    stepper: &Stepper,
+    inputs: &dyn Fn(usize) -> Inputs,
+    pushes: &[Push],
+    record_every: usize,
+    interrupt: &mut dyn FnMut() -> bool,
+) -> Trajectory {
+    let rec = record_every.max(1);
+    let cap = n_steps / rec + 2;
+    let mut traj = Trajectory {
+        t: Vec::with_capacity(cap),
+        x: Vec::with_capacity(cap * NX),
+        ground: Vec::with_capacity(cap * 6),
+        status: Status::Ok,
+        message: String::new(),
+    };
+    let dt = stepper.dt;
+    let mut x = *x0;
+    let mut buf = [BodyForce::default(); MAX_ACTIVE_PUSHES];
+    let mut last = StepInfo::default();
+    for k in 0..n_steps {
+        if k % INTERRUPT_EVERY == INTERRUPT_EVERY - 1 && interrupt() {
+            traj.status = Status::Interrupted;
+            traj.message = format!("interrupted at t = {:.6} s", k as f64 * dt);
+            traj.push(k as f64 * dt, &x, &last.ground);
+            return traj;
+        }
+        let t = k as f64 * dt;
+        let n = active_pushes(pushes, t, dt, &mut buf);
+        match stepper.step(model, &x, &inputs(k), &buf[..n]) {
+            Ok((x1, info)) => {
+                if k % rec == 0 {
+                    traj.push(t, &x, &info.ground);
+                }
+                x = x1;
+                last = info;
+            }
+            Err(fail) => {
+                traj.status = match fail {
+                    StepFailure::Diverged(_) => Status::Diverged,
+                    StepFailure::StepTooLarge { .. } => Status::StepTooLarge,
+                };
+                traj.message = format!("t = {t:.6} s: {}", fail.message(stepper.method, dt));
+                traj.push(t, &x, &last.ground);
+                return traj;
+            }
+        }
+        if k + 1 == n_steps {
+            traj.push((k + 1) as f64 * dt, &x, &last.ground);
+        }
+    }
+    if n_steps == 0 {
+        traj.push(0.0, &x, &last.ground);
+    }
+    traj
+}
+
+/// The state behind `Simulator`: a model, a stepper and the current time and state.
+#[derive(Debug, Clone)]
+pub struct SimulatorCore {
+    pub model: Model,
+    pub stepper: Stepper,
+    pub x: State,
+    pub k: u64,
+    pub last: StepInfo,
+    pub status: Status,
+    pub message: String,
+}
+
+impl SimulatorCore {
+    pub fn new(model: Model, x0: State, dt: f64, method: Method) -> Result<Self> {
+        Ok(SimulatorCore { model, stepper: Stepper::new(method, dt)?, x: x0, k: 0, last: StepInfo::default(), status: Status::Ok, message: String::new() })
+    }
+
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.stepper.dt
+    }
+
+    /// n steps with the inputs held. Stops at the first failure (state kept at the last good
+    /// one, status set) and returns the number of steps taken.
+    pub fn step(&mut self, u: &Inputs, n: usize, pushes: &[Push], interrupt: &mut dyn FnMut() -> bool) -> usize {
+        let dt = self.stepper.dt;
+        let mut buf = [BodyForce::default(); MAX_ACTIVE_PUSHES];
+        for i in 0..n {
+            if self.status != Status::Ok {
+                return i;
+            }
+            if i % INTERRUPT_EVERY == INTERRUPT_EVERY - 1 && interrupt() {
+                self.status = Status::Interrupted;
+                self.message = "interrupted".into();
+                return i;
+            }
+            let t = self.time();
+            let m = active_pushes(pushes, t, dt, &mut buf);
+            match self.stepper.step(&self.model, &self.x, u, &buf[..m]) {
+                Ok((x1, info)) => {
+                    self.x = x1;
+                    self.last = info;
+                    self.k += 1;
+                }
+                Err(fail) => {
+                    self.status = match fail {
+                        StepFailure::Diverged(_) => Status::Diverged,
+                        StepFailure::StepTooLarge { .. } => Status::StepTooLarge,
+                    };
+                    self.message = format!("t = {t:.6} s: {}", fail.message(self.stepper.method, dt));
+                    return i;
+                }
+            }
+        }
+        n
+    }
+}
