@@ -35,6 +35,39 @@ pub struct Inputs {
     pub thrust: [Vector3<f64>; 2],
 }
 
+/// Joint servos integrated with the dynamics (a motor driver's inner PD loop, faster than any
+/// controller tick): adds −kp (q − q_ref) − kd (q̇ − q̇_ref) to u_joint, as torque on the four
+/// hip joints and as acceleration on the knees. The semi-implicit stepper treats it implicitly
+/// (stable for any gains, like MuJoCo's position actuators); RK4 evaluates it at each stage.
+/// Order of the six entries as u_joint: [γ_L, γ_R, φ_hL, φ_hR, φ_kL, φ_kR].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Servo {
+    pub kp: [f64; 6],
+    pub kd: [f64; 6],
+    pub q_ref: [f64; 6],
+    pub qd_ref: [f64; 6],
+}
+
+impl Servo {
+    /// The servo's explicit output at x.
+    pub fn output(&self, x: &State) -> [f64; 6] {
+        let mut o = [0.0; 6];
+        for k in 0..6 {
+            o[k] = -self.kp[k] * (x.q[k] - self.q_ref[k]) - self.kd[k] * (x.qd[k] - self.qd_ref[k]);
+        }
+        o
+    }
+
+    /// Inputs with the servo's explicit output added.
+    pub fn apply(&self, u: &Inputs, x: &State) -> Inputs {
+        let mut v = *u;
+        for (j, o) in v.joint.iter_mut().zip(self.output(x)) {
+            *j += o;
+        }
+        v
+    }
+}
+
 /// Extra forces on the body (pushes), inertial, applied at a body-frame point.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct BodyForce {

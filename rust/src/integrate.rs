@@ -12,7 +12,7 @@
 //! docs/model.md gives the measurements behind the choice (convergence orders, foot slip,
 //! accuracy against fine-step runs).
 
-use crate::dynamics::{BodyForce, Inputs, Model, Vec10};
+use crate::dynamics::{BodyForce, Inputs, Model, Servo, Vec10};
 use crate::error::{HarpyError, Result};
 use crate::ground::{self, ActiveFoot, ContactMat, ContactVec, MAX_ROWS};
 use crate::kinematics::{Chain, LEFT, RIGHT, generalized_force, point_velocity_body};
@@ -174,9 +174,14 @@ impl Stepper {
 
     /// Advances x by one step with inputs held (zero-order hold) and extra body forces.
     pub fn step(&self, model: &Model, x: &State, u: &Inputs, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
+        self.step_with_servo(model, x, u, None, ext)
+    }
+
+    /// As `step`, with joint servos integrated along (see `Servo`).
+    pub fn step_with_servo(&self, model: &Model, x: &State, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
         let out = match self.method {
-            Method::Rk4 => rk4_step(model, x, u, ext, self.dt),
-            Method::SemiImplicit => semi_implicit_step(model, x, u, ext, self.dt),
+            Method::Rk4 => rk4_step(model, x, u, servo, ext, self.dt),
+            Method::SemiImplicit => semi_implicit_step(model, x, u, servo, ext, self.dt),
         }?;
         check_state(&out.0)?;
         Ok(out)
@@ -201,7 +206,7 @@ fn chart_state(x0: &State, y: &Chart) -> State {
     }
 }
 
-fn rk4_step(model: &Model, x0: &State, u: &Inputs, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
+fn rk4_step(model: &Model, x0: &State, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
     let stiff = rk4_stability_bound(model, x0);
     if let Some(bound) = stiff {
         if h > bound {
@@ -216,7 +221,11 @@ fn rk4_step(model: &Model, x0: &State, u: &Inputs, ext: &[BodyForce], h: f64) ->
     y0[18..24].copy_from_slice(&x0.qd);
     let f = |y: &Chart| -> std::result::Result<(Chart, [Vector3<f64>; 2]), StepFailure> {
         let x = chart_state(x0, y);
-        let r = model.forward(&x, u, None, ext).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+        let u = match servo {
+            Some(s) => s.apply(u, &x),
+            None => *u,
+        };
+        let r = model.forward(&x, &u, None, ext).map_err(|e| StepFailure::Diverged(e.to_string()))?;
         let th = Vector3::new(y[0], y[1], y[2]);
         let thd = so3::right_jacobian_inv(&th) * x.w;
         let mut d: Chart = [0.0; 24];
@@ -274,14 +283,30 @@ pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
     if lam_max > 0.0 { Some(2.785 / lam_max) } else { None }
 }
 
-fn semi_implicit_step(model: &Model, x: &State, u: &Inputs, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
+fn semi_implicit_step(model: &Model, x: &State, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
     let fr = model.frame(x);
-    let chol = Cholesky::new(model.mass_matrix_body(&fr))
-        .ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
+    let mut mass = model.mass_matrix_body(&fr);
+    let mut u = *u;
+    let mut knee_acc = [u.joint[4], u.joint[5]];
+    if let Some(sv) = servo {
+        // Implicit servo: with q⁺ = q + h q̇⁺, q̇⁺ = q̇ + h a the servo output is
+        // s0 − c h a, c = kp h + kd; the −c h a part moves into the mass matrix diagonal.
+        for k in 0..6 {
+            let c = sv.kp[k] * h + sv.kd[k];
+            let s0 = -sv.kp[k] * (x.q[k] + h * x.qd[k] - sv.q_ref[k]) - sv.kd[k] * (x.qd[k] - sv.qd_ref[k]);
+            if k < 4 {
+                mass[(6 + k, 6 + k)] += c * h;
+                u.joint[k] += s0;
+            } else {
+                knee_acc[k - 4] = (u.joint[k] + s0) / (1.0 + c * h);
+            }
+        }
+    }
+    let chol = Cholesky::new(mass).ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
     let no_ground = [Vector3::zeros(); 2];
-    let rhs0 = model.input_forces_body(x, &fr, u, &no_ground, ext) - model.bias_body(x, &fr);
+    let rhs0 = model.input_forces_body(x, &fr, &u, &no_ground, ext) - model.bias_body(x, &fr);
     let mut acc = chol.solve(&rhs0);
-    let knee_rate = [x.qd[PHI_K[0]] + h * u.joint[4], x.qd[PHI_K[1]] + h * u.joint[5]];
+    let knee_rate = [x.qd[PHI_K[0]] + h * knee_acc[0], x.qd[PHI_K[1]] + h * knee_acc[1]];
 
     let rows = contact_rows(model, x, &fr.kin);
     let mut info = StepInfo::default();
