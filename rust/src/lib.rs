@@ -4,6 +4,7 @@
 //!
 //! The core is plain Rust; the pyo3 binding layer lives in `py/` behind the `python` feature.
 
+pub mod control;
 pub mod dynamics;
 pub mod error;
 pub mod ground;
@@ -11,6 +12,7 @@ pub mod integrate;
 pub mod kinematics;
 pub mod params;
 pub mod pose;
+pub mod record;
 pub mod rom;
 pub mod sim;
 pub mod so3;

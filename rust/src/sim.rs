@@ -235,3 +235,158 @@ impl SimulatorCore {
         n
     }
 }
+
+// ---- closed loop -----------------------------------------------------------------------------
+
+use crate::control::{Controller, ControllerConfig};
+use crate::ground;
+use crate::record::{Touchdown, WalkRecord, interpolate};
+
+/// Settings of one closed-loop run that are not the controller's.
+#[derive(Debug, Clone, Copy)]
+pub struct WalkSettings {
+    pub duration: f64,
+    /// Integrator step, s; must divide the controller period.
+    pub dt: f64,
+    pub method: Method,
+    /// Record every n-th controller tick.
+    pub record_every: usize,
+}
+
+impl Default for WalkSettings {
+    fn default() -> Self {
+        WalkSettings { duration: 10.0, dt: 1e-3, method: Method::SemiImplicit, record_every: 1 }
+    }
+}
+
+/// Signed distances of the two feet to the terrain.
+fn foot_gaps(model: &Model, x: &State) -> ([f64; 2], [Vector3<f64>; 2]) {
+    let pts = model.points(x);
+    let feet = [pts.legs[0].foot, pts.legs[1].foot];
+    ([ground::penetration(&model.terrain, &feet[0]).0, ground::penetration(&model.terrain, &feet[1]).0], feet)
+}
+
+/// Runs the walking controller in closed loop from x0. Never fails on a fall or a blow-up:
+/// those end the run with their status and the last good state recorded.
+pub fn simulate_walk(
+    model: &Model,
+    x0: &State,
+    cfg: &ControllerConfig,
+    settings: &WalkSettings,
+    pushes: &[Push],
+    interrupt: &mut dyn FnMut() -> bool,
+) -> Result<WalkRecord> {
+    let stepper = Stepper::new(settings.method, settings.dt)?;
+    if !(settings.duration.is_finite() && settings.duration >= 0.0) {
+        return Err(HarpyError::input("duration", "a finite duration >= 0 s", settings.duration));
+    }
+    let ratio = cfg.control_dt / settings.dt;
+    let n_sub = ratio.round() as usize;
+    if n_sub == 0 || (ratio - n_sub as f64).abs() > 1e-9 * ratio {
+        return Err(HarpyError::input("dt", format!("a divisor of the controller period control_dt = {}", cfg.control_dt), settings.dt));
+    }
+    for (i, p) in pushes.iter().enumerate() {
+        p.validate(&format!("pushes[{i}]"))?;
+    }
+    let mut ctrl = Controller::new(*cfg, model, x0)?;
+    let n_ticks = (settings.duration / cfg.control_dt).round() as usize;
+    let rec_every = settings.record_every.max(1);
+    let mut rec = WalkRecord::default();
+    let cap = n_ticks / rec_every + 2;
+    rec.t.reserve(cap);
+    rec.x.reserve(cap * NX);
+    let mut x = *x0;
+    let mut last_ground = [Vector3::zeros(); 2];
+    let mut buf = [BodyForce::default(); MAX_ACTIVE_PUSHES];
+    let (mut gaps, _) = foot_gaps(model, &x);
+    let h = settings.dt;
+    let record = |rec: &mut WalkRecord, t: f64, x: &State, out: &crate::control::TickOutput, g: &[Vector3<f64>; 2]| {
+        rec.t.push(t);
+        rec.x.extend_from_slice(&x.to_array());
+        rec.u_joint.extend_from_slice(&out.inputs.joint);
+        rec.knee_torque.extend_from_slice(&model.knee_torques(x, g));
+        for f in out.thrust.forces.iter() {
+            rec.u_thrust.extend_from_slice(f.as_slice());
+        }
+        for f in out.thrust.requested.iter() {
+            rec.thrust_requested.extend_from_slice(f.as_slice());
+        }
+        rec.thrust_saturated.push(out.thrust.saturated);
+        for f in g.iter() {
+            rec.u_ground.extend_from_slice(f.as_slice());
+        }
+        let pts = model.points(x);
+        match crate::rom::cop(&[pts.legs[0].foot, pts.legs[1].foot], g) {
+            Some(c) => {
+                rec.cop.extend_from_slice(c.as_slice());
+                rec.cop_valid.push(true);
+            }
+            None => {
+                rec.cop.extend_from_slice(&[0.0; 3]);
+                rec.cop_valid.push(false);
+            }
+        }
+        rec.capture_point.extend_from_slice(out.capture_point.as_slice());
+        rec.target.extend_from_slice(out.target.as_slice());
+        rec.omega.push(out.omega);
+        rec.stance.push(out.phase.stance().map(|s| s as i8).unwrap_or(-1));
+        rec.phase.push(out.phase.code());
+        rec.progress.push(out.phase.progress(t, cfg.step_time));
+    };
+    let mut t = 0.0;
+    'ticks: for k in 0..n_ticks {
+        if k % (INTERRUPT_EVERY / 4) == INTERRUPT_EVERY / 4 - 1 && interrupt() {
+            rec.status = Status::Interrupted;
+            rec.message = format!("interrupted at t = {t:.3} s");
+            break;
+        }
+        t = k as f64 * cfg.control_dt;
+        let out = ctrl.tick(model, &x, t, &last_ground);
+        let mut applied = [Vector3::zeros(); 2];
+        let x_tick = x;
+        for j in 0..n_sub {
+            let ts = t + j as f64 * h;
+            let m = active_pushes(pushes, ts, h, &mut buf);
+            match stepper.step(model, &x, &out.inputs, &buf[..m]) {
+                Ok((x1, info)) => {
+                    let (gaps1, _) = foot_gaps(model, &x1);
+                    for s in 0..2 {
+                        if gaps[s] > 0.0 && gaps1[s] <= 0.0 {
+                            let alpha = gaps[s] / (gaps[s] - gaps1[s]);
+                            let xs = interpolate(&x, &x1, alpha);
+                            let pf = model.points(&xs).legs[s].foot;
+                            rec.touchdowns.push(Touchdown { t: ts + alpha * h, foot: s, position: pf, state: xs.to_array() });
+                        }
+                    }
+                    gaps = gaps1;
+                    x = x1;
+                    applied = info.ground;
+                }
+                Err(fail) => {
+                    rec.status = match fail {
+                        crate::integrate::StepFailure::Diverged(_) => Status::Diverged,
+                        crate::integrate::StepFailure::StepTooLarge { .. } => Status::StepTooLarge,
+                    };
+                    rec.message = format!("t = {ts:.6} s: {}", fail.message(settings.method, h));
+                    if k % rec_every == 0 {
+                        record(&mut rec, t, &x_tick, &out, &last_ground);
+                    }
+                    rec.t_end = ts;
+                    break 'ticks;
+                }
+            }
+        }
+        if k % rec_every == 0 {
+            record(&mut rec, t, &x_tick, &out, &applied);
+        }
+        last_ground = applied;
+        rec.t_end = t + cfg.control_dt;
+        if let Some(why) = ctrl.fallen(model, &x) {
+            rec.status = Status::Fallen;
+            rec.message = format!("fell at t = {:.3} s: {why}", rec.t_end);
+            break;
+        }
+    }
+    rec.steps = ctrl.steps;
+    Ok(rec)
+}

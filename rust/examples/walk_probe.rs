@@ -1,0 +1,48 @@
+//! Runs the default walk from pure Rust and prints a per-step trace (a development probe:
+//! `cargo run --release --example walk_probe -- [duration] [speed] [thrust_fraction]`).
+use harpy_rs::control::ControllerConfig;
+use harpy_rs::pose::{URDF_ZERO_KNEE, standing_state};
+use harpy_rs::sim::{WalkSettings, simulate_walk};
+use harpy_rs::{Model, Params, Terrain};
+
+fn main() {
+    let args: Vec<f64> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
+    let duration = args.first().copied().unwrap_or(10.0);
+    let mut cfg = ControllerConfig::default();
+    if let Some(v) = args.get(1) {
+        cfg.speed = *v;
+    }
+    if let Some(f) = args.get(2) {
+        cfg.thrust_fraction = *f;
+    }
+    let model = Model::new(Params::harpy(), Terrain::default()).unwrap();
+    let x0 = standing_state(&model, URDF_ZERO_KNEE, 0.02).unwrap();
+    let t0 = std::time::Instant::now();
+    let rec = simulate_walk(&model, &x0, &cfg, &WalkSettings { duration, ..Default::default() }, &[], &mut || false).unwrap();
+    let wall = t0.elapsed().as_secs_f64();
+    println!("status {} ({}), t_end {:.3}, steps {}, wall {:.3} s, {:.0}x real time", rec.status.name(), rec.message, rec.t_end, rec.steps, wall, rec.t_end / wall);
+    if std::env::var("TRACE").is_ok() {
+        let every: usize = std::env::var("TRACE").unwrap().parse().unwrap_or(20);
+        for i in (0..rec.len()).step_by(every) {
+            let x = harpy_rs::State::from_slice_unchecked(&rec.x[30 * i..30 * i + 30]);
+            let (c, v) = model.com(&x);
+            let g = &rec.u_ground[6 * i..6 * i + 6];
+            let u = &rec.u_joint[6 * i..6 * i + 6];
+            let tg = &rec.target[3 * i..3 * i + 3];
+            let pts = model.points(&x);
+            println!("t={:.3} ph={} c=({:.3},{:.3},{:.3}) v=({:.2},{:.2},{:.2}) pitch={:.3} roll={:.3} fz=({:.1},{:.1}) fx=({:.1},{:.1}) u=[{:.2},{:.2},{:.2},{:.2},{:.0},{:.0}] tgt=({:.3},{:.3},{:.3}) fl=({:.3},{:.3},{:.3}) fr=({:.3},{:.3},{:.3}) q={:.2?}",
+                rec.t[i], rec.phase[i], c.x, c.y, c.z, v.x, v.y, v.z, x.r[(0, 2)], x.r[(2, 1)], g[2], g[5], g[0], g[3], u[0], u[1], u[2], u[3], u[4], u[5], tg[0], tg[1], tg[2],
+                pts.legs[0].foot.x, pts.legs[0].foot.y, pts.legs[0].foot.z, pts.legs[1].foot.x, pts.legs[1].foot.y, pts.legs[1].foot.z, x.q);
+        }
+    }
+    let mut last: Option<(f64, [f64; 30])> = None;
+    for td in rec.touchdowns.iter().filter(|td| td.foot == 0) {
+        let s = &td.state;
+        let (c, v) = model.com(&harpy_rs::State::from_slice_unchecked(s));
+        if let Some((t1, s1)) = last {
+            let diff = s.iter().zip(s1.iter()).skip(12).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            println!("L td t={:.3} T={:.3} com=({:.3},{:.3},{:.3}) v=({:.3},{:.3},{:.3}) pitch={:.3} roll={:.3} stride-change={:.2e}", td.t, td.t - t1, c.x, c.y, c.z, v.x, v.y, v.z, s[2], s[7], diff);
+        }
+        last = Some((td.t, *s));
+    }
+}

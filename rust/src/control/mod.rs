@@ -1,0 +1,499 @@
+//! The walking controller of seed section IV: capture-point foot placement on the
+//! thrust-lightened pendulum (virtual buoyancy), swing trajectories, leg inverse kinematics,
+//! joint PD (torques on the four hip joints, acceleration commands on the knees) with a static
+//! inverse-dynamics feed-forward, and thruster allocation for lift, roll and yaw.
+//!
+//! Runs at its own rate (`control_dt`); the closed loop in sim.rs holds its outputs over the
+//! integrator steps in between.
+
+pub mod gait;
+pub mod ik;
+pub mod placement;
+pub mod swing;
+pub mod thrust;
+
+use crate::dynamics::{Inputs, Model};
+use crate::error::{HarpyError, Result};
+use crate::kinematics::{LEFT, RIGHT};
+use crate::state::{GAMMA, PHI_H, PHI_K, State};
+use gait::Phase;
+use nalgebra::{Cholesky, Matrix2, Vector2, Vector3};
+
+/// Controller settings; every default is documented where it is set (`Default`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerConfig {
+    /// Commanded forward speed, m/s.
+    pub speed: f64,
+    /// Vertical thrust as a fraction of the weight (virtual buoyancy), θ_T = 0.
+    pub thrust_fraction: f64,
+    /// Nominal step (single-support) time, s.
+    pub step_time: f64,
+    /// Lateral distance between the feet, m.
+    pub step_width: f64,
+    /// Pendulum height: whole-robot CoM above the ground, m.
+    pub z0: f64,
+    /// Swing-foot clearance at mid-swing, m.
+    pub swing_height: f64,
+    /// Depth below the ground the swing target ends at (makes touchdown happen near T), m.
+    pub touchdown_depth: f64,
+    /// Touchdown ends a step only after this fraction of step_time.
+    pub min_swing_fraction: f64,
+    /// Guard: the step ends at this fraction of step_time even without touchdown.
+    pub max_swing_fraction: f64,
+    /// Double-support time after each touchdown, s (0: none).
+    pub double_support: f64,
+    /// Standing time after both feet have landed (from the drop) before the first step, s.
+    pub settle_time: f64,
+    /// Thrust ramps up linearly over this time from the first touchdown, s (the fans spin up
+    /// on the ground: in the air the buoyancy's pitching moment would tilt the robot).
+    pub thrust_ramp: f64,
+    /// Natural frequency of the critically damped pendulum-height reference that starts at the
+    /// landing height and sink rate and settles at z0, rad/s (the legs absorb the landing).
+    pub height_omega: f64,
+    /// Controller period, s.
+    pub control_dt: f64,
+    /// Stance-leg hip PD: N·m/rad, N·m·s/rad.
+    pub stance_kp: f64,
+    pub stance_kd: f64,
+    /// Swing-leg hip PD as acceleration gains (1/s², 1/s), turned into torques through the
+    /// leg's effective joint inertia (M⁻¹ restricted to its two hip joints, inverted): a folded
+    /// leg can have ≈ 3e-3 kg·m² about the frontal hip, where fixed N·m gains sampled at 1 kHz
+    /// would go unstable.
+    pub swing_kp: f64,
+    pub swing_kd: f64,
+    /// Swing-knee PD as acceleration commands: 1/s², 1/s.
+    pub knee_kp: f64,
+    pub knee_kd: f64,
+    /// Stance-knee PD (the pendulum's leg length, VLIP u_r): softer, so the leg absorbs the
+    /// landing instead of bouncing the body off the ground spring.
+    pub stance_knee_kp: f64,
+    pub stance_knee_kd: f64,
+    /// Differential-thrust roll PD: N·m/rad, N·m·s/rad.
+    pub roll_kp: f64,
+    pub roll_kd: f64,
+    /// Opposite-forward-thrust yaw PD.
+    pub yaw_kp: f64,
+    pub yaw_kd: f64,
+    /// Per-step integral gain on the sagittal speed error (adds to the planned step length).
+    pub speed_ki: f64,
+    /// Gain from the gait's lateral offset from the start line to a foot shift (per step).
+    pub lateral_kp: f64,
+    /// Scale on the capture-point placement (1 = the law; < 1 deliberately under-steps).
+    pub placement_gain: f64,
+    /// Largest horizontal distance of a foot target from the stance foot, m.
+    pub max_step: f64,
+    /// Smallest lateral distance of a foot target from the stance foot (legs never cross), m.
+    pub min_width: f64,
+    /// Fall: CoM below this fraction of z0 ...
+    pub fall_height_fraction: f64,
+    /// ... or body tilt above this angle, rad.
+    pub fall_tilt: f64,
+    /// The leg that takes the first step (0 left, 1 right).
+    pub first_swing: usize,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig {
+            speed: 0.3,
+            thrust_fraction: 0.3,
+            // ω' ≈ 3.7 s⁻¹ at z0 = 0.5 m and 0.3 of the weight lifted; ω'T ≈ 1.3.
+            step_time: 0.35,
+            // The feet's lateral distance in the standing pose (γ_h = 0).
+            step_width: 0.13,
+            z0: 0.50,
+            swing_height: 0.05,
+            touchdown_depth: 0.004,
+            min_swing_fraction: 0.6,
+            max_swing_fraction: 1.4,
+            double_support: 0.0,
+            settle_time: 0.3,
+            thrust_ramp: 0.2,
+            height_omega: 12.0,
+            control_dt: 1e-3,
+            stance_kp: 150.0,
+            stance_kd: 6.0,
+            swing_kp: 625.0,
+            swing_kd: 50.0,
+            knee_kp: 900.0,
+            knee_kd: 60.0,
+            stance_knee_kp: 225.0,
+            stance_knee_kd: 30.0,
+            roll_kp: 20.0,
+            roll_kd: 2.0,
+            yaw_kp: 10.0,
+            yaw_kd: 1.0,
+            speed_ki: 0.3,
+            lateral_kp: 0.05,
+            placement_gain: 1.0,
+            max_step: 0.35,
+            min_width: 0.08,
+            fall_height_fraction: 0.5,
+            fall_tilt: 60f64.to_radians(),
+            first_swing: LEFT,
+        }
+    }
+}
+
+impl ControllerConfig {
+    pub fn validate(&self) -> Result<()> {
+        let positive = [
+            ("step_time", self.step_time),
+            ("step_width", self.step_width),
+            ("z0", self.z0),
+            ("control_dt", self.control_dt),
+            ("max_step", self.max_step),
+            ("min_width", self.min_width),
+            ("fall_tilt", self.fall_tilt),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(HarpyError::param(format!("config.{name}"), "must be finite and > 0", v));
+            }
+        }
+        let non_negative = [
+            ("thrust_fraction", self.thrust_fraction),
+            ("swing_height", self.swing_height),
+            ("touchdown_depth", self.touchdown_depth),
+            ("double_support", self.double_support),
+            ("settle_time", self.settle_time),
+            ("thrust_ramp", self.thrust_ramp),
+            ("height_omega", self.height_omega),
+            ("stance_kp", self.stance_kp),
+            ("stance_kd", self.stance_kd),
+            ("swing_kp", self.swing_kp),
+            ("swing_kd", self.swing_kd),
+            ("knee_kp", self.knee_kp),
+            ("knee_kd", self.knee_kd),
+            ("stance_knee_kp", self.stance_knee_kp),
+            ("stance_knee_kd", self.stance_knee_kd),
+            ("roll_kp", self.roll_kp),
+            ("roll_kd", self.roll_kd),
+            ("yaw_kp", self.yaw_kp),
+            ("yaw_kd", self.yaw_kd),
+            ("speed_ki", self.speed_ki),
+            ("lateral_kp", self.lateral_kp),
+            ("placement_gain", self.placement_gain),
+            ("fall_height_fraction", self.fall_height_fraction),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(HarpyError::param(format!("config.{name}"), "must be finite and >= 0", v));
+            }
+        }
+        if !self.speed.is_finite() {
+            return Err(HarpyError::param("config.speed", "must be finite", self.speed));
+        }
+        if self.thrust_fraction >= 1.0 {
+            return Err(HarpyError::param(
+                "config.thrust_fraction",
+                "must be < 1: at or above the weight the pendulum model (g' > 0) does not apply",
+                self.thrust_fraction,
+            ));
+        }
+        if !(self.min_swing_fraction > 0.0 && self.min_swing_fraction <= self.max_swing_fraction) {
+            return Err(HarpyError::param("config.min_swing_fraction", "must be in (0, max_swing_fraction]", self.min_swing_fraction));
+        }
+        if self.first_swing > 1 {
+            return Err(HarpyError::param("config.first_swing", "must be 0 (left) or 1 (right)", self.first_swing));
+        }
+        Ok(())
+    }
+}
+
+/// What one controller tick decided, for the recording.
+#[derive(Debug, Clone, Copy)]
+pub struct TickOutput {
+    pub inputs: Inputs,
+    pub thrust: thrust::Allocation,
+    /// Capture point ξ = c + ċ/ω' of the CoM now (horizontal, inertial), m.
+    pub capture_point: Vector2<f64>,
+    /// Current swing-foot target (inertial), m; the stance foot when not swinging.
+    pub target: Vector3<f64>,
+    /// ω' of the thrust-lightened pendulum, 1/s.
+    pub omega: f64,
+    pub phase: Phase,
+    /// A step ended at this tick (the swing foot touched down or the guard fired).
+    pub step_ended: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct Controller {
+    pub cfg: ControllerConfig,
+    pub phase: Phase,
+    /// Joint angles held before the feet first touch the ground.
+    hold: [[f64; 3]; 2],
+    warm: [[f64; 3]; 2],
+    target: Vector3<f64>,
+    /// Integral corrections: step length (x) and lateral shift (y), m.
+    correction: Vector2<f64>,
+    /// CoM and time at the start of the current step (for the per-step speed).
+    step_start: (f64, Vector3<f64>),
+    /// Lateral reference line (start y of the CoM).
+    y_ref: f64,
+    /// Which feet have touched the ground since the start (latched).
+    landed: [bool; 2],
+    /// First touchdown time (thrust ramp and height reference start there).
+    t_land: Option<f64>,
+    /// Pendulum-height reference, m above the ground, and its rate, m/s.
+    z_ref: f64,
+    zd_ref: f64,
+    pub steps: usize,
+}
+
+fn leg_q(x: &State, s: usize) -> [f64; 3] {
+    [x.q[GAMMA[s]], x.q[PHI_H[s]], x.q[PHI_K[s]]]
+}
+
+fn leg_qd(x: &State, s: usize) -> [f64; 3] {
+    [x.qd[GAMMA[s]], x.qd[PHI_H[s]], x.qd[PHI_K[s]]]
+}
+
+impl Controller {
+    pub fn new(cfg: ControllerConfig, model: &Model, x0: &State) -> Result<Self> {
+        cfg.validate()?;
+        let (c, _) = model.com(x0);
+        let q = [leg_q(x0, LEFT), leg_q(x0, RIGHT)];
+        Ok(Controller {
+            cfg,
+            phase: Phase::Standing { until: f64::INFINITY },
+            hold: q,
+            warm: q,
+            target: model.points(x0).legs[0].foot,
+            correction: Vector2::zeros(),
+            step_start: (0.0, c),
+            y_ref: c.y,
+            landed: [false; 2],
+            t_land: None,
+            z_ref: c.z,
+            zd_ref: 0.0,
+            steps: 0,
+        })
+    }
+
+    /// One control tick at time t; `ground` are the ground forces applied over the last step.
+    pub fn tick(&mut self, model: &Model, x: &State, t: f64, ground: &[Vector3<f64>; 2]) -> TickOutput {
+        let cfg = self.cfg;
+        let p = &model.params;
+        let mass = p.total_mass();
+        let (c, cv) = model.com(x);
+        let pts = model.points(x);
+        let feet = [pts.legs[LEFT].foot, pts.legs[RIGHT].foot];
+        let w_world = x.r * x.w;
+
+        // Landing: latch each foot's first contact; start the standing timer, the thrust ramp
+        // and the height reference when both are down.
+        let ground_h = model.terrain.height(c.x, c.y);
+        for s in [LEFT, RIGHT] {
+            if ground[s].z > 0.0 && !self.landed[s] {
+                self.landed[s] = true;
+                if self.t_land.is_none() {
+                    self.t_land = Some(t);
+                    self.z_ref = c.z - ground_h;
+                    self.zd_ref = cv.z;
+                }
+            }
+        }
+        if let Phase::Standing { until } = self.phase {
+            if until.is_infinite() && self.landed[LEFT] && self.landed[RIGHT] {
+                self.phase = Phase::Standing { until: t + cfg.settle_time };
+            }
+        }
+        if self.t_land.is_some() {
+            let w = cfg.height_omega;
+            let zdd = -w * w * (self.z_ref - cfg.z0) - 2.0 * w * self.zd_ref;
+            self.zd_ref += zdd * cfg.control_dt;
+            self.z_ref += self.zd_ref * cfg.control_dt;
+        }
+        let ramp = match self.t_land {
+            Some(t0) if cfg.thrust_ramp > 0.0 => ((t - t0) / cfg.thrust_ramp).clamp(0.0, 1.0),
+            Some(_) => 1.0,
+            None => 0.0,
+        };
+
+        // Thrusters: buoyancy plus roll/yaw stabilisation (world axes; heading fixed to +x).
+        let roll = x.r[(2, 1)].atan2(x.r[(2, 2)]);
+        let yaw = x.r[(1, 0)].atan2(x.r[(0, 0)]);
+        let lift = ramp * cfg.thrust_fraction * mass * p.g;
+        let roll_cmd = -(cfg.roll_kp * roll + cfg.roll_kd * w_world.x);
+        let yaw_cmd = -(cfg.yaw_kp * yaw + cfg.yaw_kd * w_world.z);
+        let alloc = thrust::allocate(lift, roll_cmd, yaw_cmd, p.lt.y.abs(), p.thrust_max);
+        let lift_now = alloc.forces[0].z + alloc.forces[1].z;
+        let omega = placement::omega(p.g, lift_now, mass, cfg.z0).unwrap_or(f64::MIN_POSITIVE);
+        // CoP bias from the thrust's moment about the CoM (L̇ ≈ 0): pivot shift (M_y, −M_x)/F_z.
+        let thr = model.thruster_points(x);
+        let m_t: Vector3<f64> = (0..2).map(|i| (thr[i] - c).cross(&alloc.forces[i])).sum();
+        let f_z = (mass * p.g - lift_now).max(1e-9);
+        let bias = Vector2::new(m_t.y / f_z, -m_t.x / f_z);
+
+        // Gait transitions.
+        let mut step_ended = false;
+        match self.phase {
+            Phase::Standing { until } if t >= until => {
+                let swing = cfg.first_swing;
+                self.start_step(1 - swing, t, feet[swing], c);
+            }
+            Phase::Single { stance, since, .. } => {
+                let swing = 1 - stance;
+                let elapsed = t - since;
+                let touched = ground[swing].z > 0.0 && elapsed >= cfg.min_swing_fraction * cfg.step_time;
+                if touched || elapsed >= cfg.max_swing_fraction * cfg.step_time {
+                    step_ended = true;
+                    self.end_step(t, c);
+                    if cfg.double_support > 0.0 {
+                        self.phase = Phase::Double { until: t + cfg.double_support, next_swing: stance };
+                    } else {
+                        self.start_step(swing, t, feet[stance], c);
+                    }
+                }
+            }
+            Phase::Double { until, next_swing } if t >= until => {
+                self.start_step(1 - next_swing, t, feet[next_swing], c);
+            }
+            _ => {}
+        }
+
+        // Foot placement (during single support): ξ(T) − b + bias, with the integral terms.
+        let xi_now = Vector2::new(c.x + cv.x / omega, c.y + cv.y / omega);
+        if let Phase::Single { stance, since, .. } = self.phase {
+            let swing = 1 - stance;
+            let elapsed = t - since;
+            if elapsed <= 0.85 * cfg.step_time {
+                let pivot = Vector2::new(feet[stance].x, feet[stance].y) - bias;
+                let xi_t = placement::predicted_capture_point(&Vector2::new(c.x, c.y), &Vector2::new(cv.x, cv.y), &pivot, omega, cfg.step_time - elapsed);
+                let lateral = if swing == RIGHT { cfg.step_width } else { -cfg.step_width };
+                let step_len = cfg.speed * cfg.step_time + self.correction.x;
+                let b = placement::periodic_offset(step_len, lateral, omega, cfg.step_time);
+                let lip_pivot = pivot + (xi_t - b - pivot) * cfg.placement_gain;
+                let mut h = lip_pivot + bias + Vector2::new(0.0, self.correction.y);
+                let stance_h = Vector2::new(feet[stance].x, feet[stance].y);
+                // The swing foot stays on its own side of the stance foot, within reach.
+                let side = if swing == LEFT { 1.0 } else { -1.0 };
+                if side * (h.y - stance_h.y) < cfg.min_width {
+                    h.y = stance_h.y + side * cfg.min_width;
+                }
+                let d = h - stance_h;
+                if d.norm() > cfg.max_step {
+                    h = stance_h + d * (cfg.max_step / d.norm());
+                }
+                self.target = Vector3::new(h.x, h.y, model.terrain.height(h.x, h.y) - cfg.touchdown_depth);
+            }
+        }
+
+        // Leg references: stance legs hold the body upright at the pendulum height, the swing
+        // leg follows its trajectory.
+        let pb_des = Vector3::new(x.p.x, x.p.y, x.p.z + (ground_h + self.z_ref - c.z));
+        let vb_des = Vector3::new(x.pd.x, x.pd.y, self.zd_ref);
+        let rt = x.r.transpose();
+        let mut joint = [0.0; 6];
+        let mut expected = [Vector3::zeros(); 2];
+        let support_share = match self.phase {
+            Phase::Single { .. } => 1.0,
+            _ => 0.5,
+        };
+        let fr = model.frame(x);
+        let mut minv: Option<Cholesky<f64, nalgebra::Const<10>>> = None;
+        for s in [LEFT, RIGHT] {
+            let swinging = matches!(self.phase, Phase::Single { stance, .. } if stance != s);
+            let supporting = !swinging && (self.landed[s] || !matches!(self.phase, Phase::Standing { .. }));
+            let (q_des, qd_des) = if swinging {
+                let Phase::Single { since, lift_off, .. } = self.phase else { unreachable!() };
+                let (pf, vf) = swing::reference(&lift_off, &self.target, cfg.swing_height, cfg.step_time, t - since, 0.2);
+                let r_des = rt * (pf - x.p);
+                let rd_des = rt * (vf - x.pd) - x.w.cross(&r_des);
+                let sol = ik::solve(&model.geo, s, &r_des, &self.warm[s]);
+                self.warm[s] = sol.q;
+                (sol.q, ik::joint_rates(&sol, &rd_des))
+            } else if supporting {
+                // Upright body (R_des = I) at the pendulum height above this foot.
+                let r_des = feet[s] - pb_des;
+                let rd_des = -vb_des;
+                let sol = ik::solve(&model.geo, s, &r_des, &self.warm[s]);
+                self.warm[s] = sol.q;
+                expected[s] = Vector3::new(0.0, 0.0, support_share * f_z);
+                (sol.q, ik::joint_rates(&sol, &rd_des))
+            } else {
+                (self.hold[s], [0.0; 3])
+            };
+            let q = leg_q(x, s);
+            let qd = leg_qd(x, s);
+            let e = [q_des[0] - q[0], q_des[1] - q[1]];
+            let ed = [qd_des[0] - qd[0], qd_des[1] - qd[1]];
+            if supporting {
+                joint[GAMMA[s]] = cfg.stance_kp * e[0] + cfg.stance_kd * ed[0];
+                joint[PHI_H[s]] = cfg.stance_kp * e[1] + cfg.stance_kd * ed[1];
+                joint[PHI_K[s]] = cfg.stance_knee_kp * (q_des[2] - q[2]) + cfg.stance_knee_kd * (qd_des[2] - qd[2]);
+            } else {
+                // Free leg: acceleration gains through the leg's effective 2×2 joint inertia.
+                let chol = minv.get_or_insert_with(|| {
+                    Cholesky::new(model.mass_matrix_body(&fr)).expect("mass matrix is positive definite")
+                });
+                let (ig, ip) = (6 + s, 8 + s);
+                let cg = chol.solve(&crate::dynamics::Vec10::ith(ig, 1.0));
+                let cp = chol.solve(&crate::dynamics::Vec10::ith(ip, 1.0));
+                let y = Matrix2::new(cg[ig], cp[ig], cg[ip], cp[ip]);
+                let lambda = y.try_inverse().unwrap_or_else(Matrix2::zeros);
+                let acc = Vector2::new(cfg.swing_kp * e[0] + cfg.swing_kd * ed[0], cfg.swing_kp * e[1] + cfg.swing_kd * ed[1]);
+                let tau = lambda * acc;
+                joint[GAMMA[s]] = tau.x;
+                joint[PHI_H[s]] = tau.y;
+                joint[PHI_K[s]] = cfg.knee_kp * (q_des[2] - q[2]) + cfg.knee_kd * (qd_des[2] - qd[2]);
+            }
+        }
+        // Static inverse dynamics feed-forward on the hips: h − Q(thrust, expected ground).
+        let u_thr = Inputs { joint: [0.0; 6], thrust: alloc.forces };
+        let ff = model.bias_body(x, &fr) - model.input_forces_body(x, &fr, &u_thr, &expected, &[]);
+        for k in 0..4 {
+            joint[k] += ff[6 + k];
+        }
+        let target = match self.phase {
+            Phase::Single { .. } => self.target,
+            _ => feet[LEFT],
+        };
+        TickOutput {
+            inputs: Inputs { joint, thrust: alloc.forces },
+            thrust: alloc,
+            capture_point: xi_now,
+            target,
+            omega,
+            phase: self.phase,
+            step_ended,
+        }
+    }
+
+    fn start_step(&mut self, stance: usize, t: f64, lift_off: Vector3<f64>, com: Vector3<f64>) {
+        self.phase = Phase::Single { stance, since: t, lift_off };
+        self.target = lift_off;
+        self.step_start = (t, com);
+    }
+
+    /// Integral terms from the step that just ended.
+    fn end_step(&mut self, t: f64, com: Vector3<f64>) {
+        let cfg = self.cfg;
+        let (t0, c0) = self.step_start;
+        let dt = t - t0;
+        if dt > 0.0 {
+            let v = (com.x - c0.x) / dt;
+            self.correction.x = (self.correction.x + cfg.speed_ki * (cfg.speed - v) * cfg.step_time).clamp(-0.1, 0.1);
+        }
+        // Lateral centre of the last step against the reference line: a foot placed further
+        // towards the drift side pushes the CoM back (the DCM diverges away from the CoP).
+        let y_mid = 0.5 * (com.y + c0.y);
+        self.correction.y = (cfg.lateral_kp * (y_mid - self.y_ref)).clamp(-0.05, 0.05);
+        self.steps += 1;
+    }
+
+    /// Fall test: CoM below `fall_height_fraction` z0 or tilt beyond `fall_tilt`.
+    pub fn fallen(&self, model: &Model, x: &State) -> Option<String> {
+        let (c, _) = model.com(x);
+        let h = c.z - model.terrain.height(c.x, c.y);
+        if h < self.cfg.fall_height_fraction * self.cfg.z0 {
+            return Some(format!("CoM {h:.3} m above the ground, below {:.3} m", self.cfg.fall_height_fraction * self.cfg.z0));
+        }
+        let tilt = x.r[(2, 2)].clamp(-1.0, 1.0).acos();
+        if tilt > self.cfg.fall_tilt {
+            return Some(format!("body tilted {:.1} deg", tilt.to_degrees()));
+        }
+        None
+    }
+}
