@@ -80,10 +80,15 @@ pub struct ControllerConfig {
     pub lateral_kp: f64,
     /// Scale on the capture-point placement (1 = the law; < 1 deliberately under-steps).
     pub placement_gain: f64,
-    /// Largest horizontal distance of a foot target from the stance foot, m.
+    /// Largest fore-aft distance of a foot target from the stance foot, m.
     pub max_step: f64,
-    /// Smallest lateral distance of a foot target from the stance foot (legs never cross), m.
+    /// Lateral distance of a foot target from the stance foot, m: at least `min_width` (the
+    /// legs never cross), at most `max_width` (reach of the frontal hip).
     pub min_width: f64,
+    pub max_width: f64,
+    /// Duration of the first step as a fraction of step_time: starting from rest with the CoM
+    /// between the feet, a full-length first step lets the pendulum diverge sideways too far.
+    pub first_step_fraction: f64,
     /// Fall: CoM below this fraction of z0 ...
     pub fall_height_fraction: f64,
     /// ... or body tilt above this angle, rad.
@@ -107,14 +112,15 @@ impl Default for ControllerConfig {
             min_swing_fraction: 0.6,
             max_swing_fraction: 1.4,
             double_support: 0.0,
-            settle_time: 0.3,
+            settle_time: 0.15,
             thrust_ramp: 0.2,
             height_omega: 12.0,
             control_dt: 1e-3,
             stance_kp: 150.0,
             stance_kd: 6.0,
-            swing_kp: 625.0,
-            swing_kd: 50.0,
+            // ω = 40 rad/s, critically damped: tracks the 0.35 s swing within millimetres.
+            swing_kp: 1600.0,
+            swing_kd: 80.0,
             knee_kp: 900.0,
             knee_kd: 60.0,
             stance_knee_kp: 225.0,
@@ -126,8 +132,10 @@ impl Default for ControllerConfig {
             speed_ki: 0.3,
             lateral_kp: 0.05,
             placement_gain: 1.0,
-            max_step: 0.35,
+            max_step: 0.3,
             min_width: 0.08,
+            max_width: 0.3,
+            first_step_fraction: 0.6,
             fall_height_fraction: 0.5,
             fall_tilt: 60f64.to_radians(),
             first_swing: LEFT,
@@ -144,6 +152,8 @@ impl ControllerConfig {
             ("control_dt", self.control_dt),
             ("max_step", self.max_step),
             ("min_width", self.min_width),
+            ("max_width", self.max_width),
+            ("first_step_fraction", self.first_step_fraction),
             ("fall_tilt", self.fall_tilt),
         ];
         for (name, v) in positive {
@@ -336,8 +346,9 @@ impl Controller {
             Phase::Single { stance, since, .. } => {
                 let swing = 1 - stance;
                 let elapsed = t - since;
-                let touched = ground[swing].z > 0.0 && elapsed >= cfg.min_swing_fraction * cfg.step_time;
-                if touched || elapsed >= cfg.max_swing_fraction * cfg.step_time {
+                let t_step = self.current_step_time();
+                let touched = ground[swing].z > 0.0 && elapsed >= cfg.min_swing_fraction * t_step;
+                if touched || elapsed >= cfg.max_swing_fraction * t_step {
                     step_ended = true;
                     self.end_step(t, c);
                     if cfg.double_support > 0.0 {
@@ -358,9 +369,10 @@ impl Controller {
         if let Phase::Single { stance, since, .. } = self.phase {
             let swing = 1 - stance;
             let elapsed = t - since;
-            if elapsed <= 0.85 * cfg.step_time {
+            let t_step = self.current_step_time();
+            if elapsed <= 0.85 * t_step {
                 let pivot = Vector2::new(feet[stance].x, feet[stance].y) - bias;
-                let xi_t = placement::predicted_capture_point(&Vector2::new(c.x, c.y), &Vector2::new(cv.x, cv.y), &pivot, omega, cfg.step_time - elapsed);
+                let xi_t = placement::predicted_capture_point(&Vector2::new(c.x, c.y), &Vector2::new(cv.x, cv.y), &pivot, omega, t_step - elapsed);
                 let lateral = if swing == RIGHT { cfg.step_width } else { -cfg.step_width };
                 let step_len = cfg.speed * cfg.step_time + self.correction.x;
                 let b = placement::periodic_offset(step_len, lateral, omega, cfg.step_time);
@@ -369,13 +381,8 @@ impl Controller {
                 let stance_h = Vector2::new(feet[stance].x, feet[stance].y);
                 // The swing foot stays on its own side of the stance foot, within reach.
                 let side = if swing == LEFT { 1.0 } else { -1.0 };
-                if side * (h.y - stance_h.y) < cfg.min_width {
-                    h.y = stance_h.y + side * cfg.min_width;
-                }
-                let d = h - stance_h;
-                if d.norm() > cfg.max_step {
-                    h = stance_h + d * (cfg.max_step / d.norm());
-                }
+                h.y = stance_h.y + side * (side * (h.y - stance_h.y)).clamp(cfg.min_width, cfg.max_width);
+                h.x = stance_h.x + (h.x - stance_h.x).clamp(-cfg.max_step, cfg.max_step);
                 self.target = Vector3::new(h.x, h.y, model.terrain.height(h.x, h.y) - cfg.touchdown_depth);
             }
         }
@@ -398,7 +405,7 @@ impl Controller {
             let supporting = !swinging && (self.landed[s] || !matches!(self.phase, Phase::Standing { .. }));
             let (q_des, qd_des) = if swinging {
                 let Phase::Single { since, lift_off, .. } = self.phase else { unreachable!() };
-                let (pf, vf) = swing::reference(&lift_off, &self.target, cfg.swing_height, cfg.step_time, t - since, 0.2);
+                let (pf, vf) = swing::reference(&lift_off, &self.target, cfg.swing_height, self.current_step_time(), t - since, 0.2);
                 let r_des = rt * (pf - x.p);
                 let rd_des = rt * (vf - x.pd) - x.w.cross(&r_des);
                 let sol = ik::solve(&model.geo, s, &r_des, &self.warm[s]);
@@ -459,6 +466,11 @@ impl Controller {
             phase: self.phase,
             step_ended,
         }
+    }
+
+    /// Nominal duration of the step in progress (the first one is shorter).
+    pub fn current_step_time(&self) -> f64 {
+        if self.steps == 0 { self.cfg.step_time * self.cfg.first_step_fraction } else { self.cfg.step_time }
     }
 
     fn start_step(&mut self, stance: usize, t: f64, lift_off: Vector3<f64>, com: Vector3<f64>) {
