@@ -28,6 +28,8 @@ from ._core import (
     standing_state,
 )
 
+from .walk import ControllerConfig, WalkResult, simulate_walk
+
 __version__: str = _core.__version__
 
 __all__ = [
@@ -44,6 +46,9 @@ __all__ = [
     "Terrain",
     "Trajectory",
     "standing_state",
+    "ControllerConfig",
+    "WalkResult",
+    "simulate_walk",
     "state",
     "__version__",
 ]

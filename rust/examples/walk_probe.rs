@@ -15,10 +15,26 @@ fn main() {
     if let Some(f) = args.get(2) {
         cfg.thrust_fraction = *f;
     }
+    // Overrides from the environment: CFG_<field>=value.
+    for (k, v) in std::env::vars() {
+        if let Some(name) = k.strip_prefix("CFG_") {
+            cfg.set(name, v.parse().expect("number")).expect("config field");
+        }
+    }
     let model = Model::new(Params::harpy(), Terrain::default()).unwrap();
     let x0 = standing_state(&model, URDF_ZERO_KNEE, 0.02).unwrap();
+    // PUSH="fx,fy,fz,duration": a push centred on the first single support after 10 s.
+    let mut pushes = vec![];
+    if let Ok(spec) = std::env::var("PUSH") {
+        let v: Vec<f64> = spec.split(',').map(|x| x.parse().unwrap()).collect();
+        let pre = simulate_walk(&model, &x0, &cfg, &WalkSettings { duration: 12.0, ..Default::default() }, &[], &mut || false).unwrap();
+        let td = pre.touchdowns.iter().find(|e| e.t > 10.0).unwrap().t;
+        let t0 = td + 0.5 * cfg.step_time - 0.5 * v[3];
+        pushes.push(harpy_rs::sim::Push { force: nalgebra::Vector3::new(v[0], v[1], v[2]), point: nalgebra::Vector3::zeros(), t0, duration: v[3] });
+        eprintln!("push at t0 = {t0:.3}");
+    }
     let t0 = std::time::Instant::now();
-    let rec = simulate_walk(&model, &x0, &cfg, &WalkSettings { duration, ..Default::default() }, &[], &mut || false).unwrap();
+    let rec = simulate_walk(&model, &x0, &cfg, &WalkSettings { duration, ..Default::default() }, &pushes, &mut || false).unwrap();
     let wall = t0.elapsed().as_secs_f64();
     println!("status {} ({}), t_end {:.3}, steps {}, wall {:.3} s, {:.0}x real time", rec.status.name(), rec.message, rec.t_end, rec.steps, wall, rec.t_end / wall);
     if std::env::var("TRACE").is_ok() {
@@ -33,6 +49,13 @@ fn main() {
             println!("t={:.3} ph={} c=({:.3},{:.3},{:.3}) v=({:.2},{:.2},{:.2}) pitch={:.3} roll={:.3} fz=({:.1},{:.1}) fx=({:.1},{:.1}) u=[{:.2},{:.2},{:.2},{:.2},{:.0},{:.0}] tgt=({:.3},{:.3},{:.3}) fl=({:.3},{:.3},{:.3}) fr=({:.3},{:.3},{:.3}) q={:.2?}",
                 rec.t[i], rec.phase[i], c.x, c.y, c.z, v.x, v.y, v.z, x.r[(0, 2)], x.r[(2, 1)], g[2], g[5], g[0], g[3], u[0], u[1], u[2], u[3], u[4], u[5], tg[0], tg[1], tg[2],
                 pts.legs[0].foot.x, pts.legs[0].foot.y, pts.legs[0].foot.z, pts.legs[1].foot.x, pts.legs[1].foot.y, pts.legs[1].foot.z, x.q);
+        }
+    }
+    if std::env::var("ALLTD").is_ok() {
+        for td in &rec.touchdowns {
+            let x = harpy_rs::State::from_slice_unchecked(&td.state);
+            let (c, v) = model.com(&x);
+            println!("TD t={:.3} foot={} pos=({:.3},{:.3}) com=({:.3},{:.3}) v=({:.3},{:.3}) rel_y={:.3}", td.t, td.foot, td.position.x, td.position.y, c.x, c.y, v.x, v.y, c.y - td.position.y);
         }
     }
     let mut last: Option<(f64, [f64; 30])> = None;

@@ -34,8 +34,9 @@ pub struct ControllerConfig {
     pub z0: f64,
     /// Swing-foot clearance at mid-swing, m.
     pub swing_height: f64,
-    /// Depth below the ground the swing target ends at (makes touchdown happen near T), m.
-    pub touchdown_depth: f64,
+    /// The swing foot arrives over its target at the nominal step time moving down at this
+    /// speed, and keeps descending at it until it touches (a soft touchdown), m/s.
+    pub touchdown_speed: f64,
     /// Touchdown ends a step only after this fraction of step_time.
     pub min_swing_fraction: f64,
     /// Guard: the step ends at this fraction of step_time even without touchdown.
@@ -104,11 +105,12 @@ impl Default for ControllerConfig {
             thrust_fraction: 0.3,
             // ω' ≈ 3.7 s⁻¹ at z0 = 0.5 m and 0.3 of the weight lifted; ω'T ≈ 1.3.
             step_time: 0.35,
-            // The feet's lateral distance in the standing pose (γ_h = 0).
-            step_width: 0.13,
+            // Feet under the frontal hip joints (±0.1 m): wider than the standing pose (0.13 m),
+            // which leaves the lateral capture point room inside the legs' no-crossing limit.
+            step_width: 0.2,
             z0: 0.50,
             swing_height: 0.05,
-            touchdown_depth: 0.004,
+            touchdown_speed: 0.15,
             min_swing_fraction: 0.6,
             max_swing_fraction: 1.4,
             double_support: 0.0,
@@ -164,7 +166,7 @@ impl ControllerConfig {
         let non_negative = [
             ("thrust_fraction", self.thrust_fraction),
             ("swing_height", self.swing_height),
-            ("touchdown_depth", self.touchdown_depth),
+            ("touchdown_speed", self.touchdown_speed),
             ("double_support", self.double_support),
             ("settle_time", self.settle_time),
             ("thrust_ramp", self.thrust_ramp),
@@ -210,6 +212,36 @@ impl ControllerConfig {
         Ok(())
     }
 }
+
+/// Name-based access for dicts and TOML files: every numeric field, plus `first_swing`.
+macro_rules! config_fields {
+    ($($f:ident),* $(,)?) => {
+        impl ControllerConfig {
+            pub const FIELDS: &'static [&'static str] = &[$(stringify!($f),)* "first_swing"];
+
+            pub fn get(&self, name: &str) -> Option<f64> {
+                match name {
+                    $(stringify!($f) => Some(self.$f),)*
+                    "first_swing" => Some(self.first_swing as f64),
+                    _ => None,
+                }
+            }
+
+            /// Sets one field by name (validate afterwards).
+            pub fn set(&mut self, name: &str, value: f64) -> Result<()> {
+                match name {
+                    $(stringify!($f) => self.$f = value,)*
+                    "first_swing" if value == 0.0 || value == 1.0 => self.first_swing = value as usize,
+                    "first_swing" => return Err(HarpyError::param("config.first_swing", "must be 0 (left) or 1 (right)", value)),
+                    other => return Err(HarpyError::input("config field", format!("one of {:?}", Self::FIELDS), format!("{other:?}"))),
+                }
+                Ok(())
+            }
+        }
+    };
+}
+
+config_fields!(speed, thrust_fraction, step_time, step_width, z0, swing_height, touchdown_speed, min_swing_fraction, max_swing_fraction, double_support, settle_time, thrust_ramp, height_omega, control_dt, stance_kp, stance_kd, swing_kp, swing_kd, knee_kp, knee_kd, stance_knee_kp, stance_knee_kd, roll_kp, roll_kd, yaw_kp, yaw_kd, speed_ki, lateral_kp, placement_gain, max_step, min_width, max_width, first_step_fraction, fall_height_fraction, fall_tilt);
 
 /// What one controller tick decided, for the recording.
 #[derive(Debug, Clone, Copy)]
@@ -330,9 +362,12 @@ impl Controller {
         let alloc = thrust::allocate(lift, roll_cmd, yaw_cmd, p.lt.y.abs(), p.thrust_max);
         let lift_now = alloc.forces[0].z + alloc.forces[1].z;
         let omega = placement::omega(p.g, lift_now, mass, cfg.z0).unwrap_or(f64::MIN_POSITIVE);
-        // CoP bias from the thrust's moment about the CoM (L̇ ≈ 0): pivot shift (M_y, −M_x)/F_z.
+        // CoP bias from the buoyancy's moment about the CoM (L̇ ≈ 0): pivot shift (M_y, −M_x)/F_z.
+        // Only the nominal, equally split lift counts: the roll/yaw corrections are meant to
+        // turn the body, not to be balanced by the ground.
         let thr = model.thruster_points(x);
-        let m_t: Vector3<f64> = (0..2).map(|i| (thr[i] - c).cross(&alloc.forces[i])).sum();
+        let buoyancy = Vector3::new(0.0, 0.0, 0.5 * lift_now);
+        let m_t: Vector3<f64> = (0..2).map(|i| (thr[i] - c).cross(&buoyancy)).sum();
         let f_z = (mass * p.g - lift_now).max(1e-9);
         let bias = Vector2::new(m_t.y / f_z, -m_t.x / f_z);
 
@@ -383,7 +418,7 @@ impl Controller {
                 let side = if swing == LEFT { 1.0 } else { -1.0 };
                 h.y = stance_h.y + side * (side * (h.y - stance_h.y)).clamp(cfg.min_width, cfg.max_width);
                 h.x = stance_h.x + (h.x - stance_h.x).clamp(-cfg.max_step, cfg.max_step);
-                self.target = Vector3::new(h.x, h.y, model.terrain.height(h.x, h.y) - cfg.touchdown_depth);
+                self.target = Vector3::new(h.x, h.y, model.terrain.height(h.x, h.y));
             }
         }
 
@@ -405,7 +440,7 @@ impl Controller {
             let supporting = !swinging && (self.landed[s] || !matches!(self.phase, Phase::Standing { .. }));
             let (q_des, qd_des) = if swinging {
                 let Phase::Single { since, lift_off, .. } = self.phase else { unreachable!() };
-                let (pf, vf) = swing::reference(&lift_off, &self.target, cfg.swing_height, self.current_step_time(), t - since, 0.2);
+                let (pf, vf) = swing::reference(&lift_off, &self.target, cfg.swing_height, self.current_step_time(), t - since, cfg.touchdown_speed);
                 let r_des = rt * (pf - x.p);
                 let rd_des = rt * (vf - x.pd) - x.w.cross(&r_des);
                 let sol = ik::solve(&model.geo, s, &r_des, &self.warm[s]);

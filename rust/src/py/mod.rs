@@ -5,6 +5,7 @@ mod arrays;
 mod errors;
 mod model;
 mod params;
+mod walk;
 
 use pyo3::prelude::*;
 
@@ -48,6 +49,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PySimulator>()?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add_function(wrap_pyfunction!(standing_state, m)?)?;
+    m.add_function(wrap_pyfunction!(walk::simulate_walk_raw, m)?)?;
+    m.add_function(wrap_pyfunction!(walk::controller_defaults, m)?)?;
     m.add("STATE_LAYOUT", state_layout(m.py())?)?;
     m.add("STATE_SIZE", crate::state::NX)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

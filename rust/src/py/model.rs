@@ -115,6 +115,7 @@ impl PyPush {
     }
 }
 
+/// A sequence of `Push` objects (None: no pushes).
 pub fn pushes_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Push>> {
     let mut out = Vec::new();
     if let Some(seq) = obj {

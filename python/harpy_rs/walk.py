@@ -1,0 +1,352 @@
+"""Closed-loop walking: the controller's settings, `simulate_walk`, and its result.
+
+The controller (Rust, ``rust/src/control/``) places the feet from the capture point of the
+thrust-lightened pendulum (virtual buoyancy, seed section III); this module runs it, records
+what was applied, and computes the numbers a walking study reports.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from ._io import atomic_open
+
+_DEFAULTS: dict[str, float] = dict(_core.controller_defaults())
+
+__all__ = ["ControllerConfig", "WalkResult", "simulate_walk", "reduced_state", "REDUCED_STATE_NAMES"]
+
+
+def _d(name: str) -> Any:
+    return field(default=_DEFAULTS[name])
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Settings of the walking controller (SI units). Defaults come from the Rust core; see
+    ``docs/model.md`` ("Walking controller") for what each does and why it has its value."""
+
+    speed: float = _d("speed")  #: commanded forward speed, m/s
+    thrust_fraction: float = _d("thrust_fraction")  #: vertical thrust / weight (θ_T = 0)
+    step_time: float = _d("step_time")  #: nominal single-support time, s
+    step_width: float = _d("step_width")  #: lateral distance between the feet, m
+    z0: float = _d("z0")  #: pendulum height (whole-robot CoM above ground), m
+    swing_height: float = _d("swing_height")  #: swing-foot clearance, m
+    touchdown_speed: float = _d("touchdown_speed")  #: descent after the step time, m/s
+    min_swing_fraction: float = _d("min_swing_fraction")
+    max_swing_fraction: float = _d("max_swing_fraction")
+    double_support: float = _d("double_support")  #: s
+    settle_time: float = _d("settle_time")  #: standing after landing, s
+    thrust_ramp: float = _d("thrust_ramp")  #: s
+    height_omega: float = _d("height_omega")  #: rad/s
+    control_dt: float = _d("control_dt")  #: controller period, s
+    stance_kp: float = _d("stance_kp")  #: N·m/rad
+    stance_kd: float = _d("stance_kd")  #: N·m·s/rad
+    swing_kp: float = _d("swing_kp")  #: 1/s² (scaled by the leg's joint inertia)
+    swing_kd: float = _d("swing_kd")  #: 1/s
+    knee_kp: float = _d("knee_kp")  #: 1/s² (knee acceleration command)
+    knee_kd: float = _d("knee_kd")  #: 1/s
+    stance_knee_kp: float = _d("stance_knee_kp")
+    stance_knee_kd: float = _d("stance_knee_kd")
+    roll_kp: float = _d("roll_kp")  #: N·m/rad (differential thrust)
+    roll_kd: float = _d("roll_kd")
+    yaw_kp: float = _d("yaw_kp")
+    yaw_kd: float = _d("yaw_kd")
+    speed_ki: float = _d("speed_ki")
+    lateral_kp: float = _d("lateral_kp")
+    placement_gain: float = _d("placement_gain")  #: 1 = the capture-point law
+    max_step: float = _d("max_step")  #: m
+    min_width: float = _d("min_width")  #: m
+    max_width: float = _d("max_width")  #: m
+    first_step_fraction: float = _d("first_step_fraction")
+    fall_height_fraction: float = _d("fall_height_fraction")
+    fall_tilt: float = _d("fall_tilt")  #: rad
+    first_swing: int = _d("first_swing")  #: 0 left, 1 right
+
+    def replace(self, **changes: Any) -> ControllerConfig:
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> ControllerConfig:
+        unknown = set(d) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise _core.InvalidInputError(f"config: unknown field(s) {sorted(unknown)}")
+        return cls(**d)
+
+
+#: Names of the Poincaré-section coordinates (DESIGN.md §7): the neutral x, y and yaw are
+#: left out, velocities are in the heading frame.
+REDUCED_STATE_NAMES: tuple[str, ...] = (
+    "com_height", "com_vx", "com_vy", "com_vz", "roll", "pitch", "omega_x", "omega_y", "omega_z",
+    "gamma_hL", "gamma_hR", "phi_hL", "phi_hR", "phi_kL", "phi_kR",
+    "gamma_hL_dot", "gamma_hR_dot", "phi_hL_dot", "phi_hR_dot", "phi_kL_dot", "phi_kR_dot",
+)
+
+
+def reduced_state(model: _core.HarpyModel, x: ArrayLike) -> NDArray[np.float64]:
+    """Poincaré coordinates (N, 21) of states (N, 30); names in REDUCED_STATE_NAMES."""
+    xs = np.atleast_2d(np.asarray(x, dtype=float))
+    com, vel = model.com(xs)
+    r = xs[:, 0:9].reshape(-1, 3, 3)
+    yaw = np.arctan2(r[:, 1, 0], r[:, 0, 0])
+    pitch = np.arcsin(np.clip(-r[:, 2, 0], -1.0, 1.0))
+    roll = np.arctan2(r[:, 2, 1], r[:, 2, 2])
+    c, s = np.cos(yaw), np.sin(yaw)
+    vx = c * vel[:, 0] + s * vel[:, 1]
+    vy = -s * vel[:, 0] + c * vel[:, 1]
+    ground = np.array([model.terrain.height(px, py) for px, py in com[:, :2]])
+    return np.column_stack([com[:, 2] - ground, vx, vy, vel[:, 2], roll, pitch, xs[:, 18:21], xs[:, 12:18], xs[:, 24:30]])
+
+
+_ARRAYS = (
+    "t", "x", "u_joint", "knee_torque", "u_thrust", "thrust_requested", "thrust_saturated",
+    "u_ground", "cop", "cop_valid", "capture_point", "target", "omega", "stance", "phase",
+    "progress", "touchdown_t", "touchdown_foot", "touchdown_position", "touchdown_state",
+)
+
+
+@dataclass
+class WalkResult:
+    """A recorded walk. Arrays are per recorded controller tick (n rows) unless named
+    ``touchdown_*`` (one row per touchdown event, located between integrator steps).
+
+    t (n,) s; x (n, 30) state; u_joint (n, 6) commanded joint inputs; knee_torque (n, 2) N·m;
+    u_thrust (n, 6) delivered thruster forces, N (thrust_requested before clipping,
+    thrust_saturated (n,) bool); u_ground (n, 6) ground forces applied over the tick, N;
+    cop (n, 3) with cop_valid (n,) (False in flight); capture_point (n, 2) ξ = c + ċ/ω', m;
+    target (n, 3) swing-foot target, m; omega (n,) ω' 1/s; stance (n,) −1/0/1; phase (n,)
+    0 standing, 1 left, 2 right stance, 3 double support; progress (n,) step fraction.
+    """
+
+    t: NDArray[np.float64]
+    x: NDArray[np.float64]
+    u_joint: NDArray[np.float64]
+    knee_torque: NDArray[np.float64]
+    u_thrust: NDArray[np.float64]
+    thrust_requested: NDArray[np.float64]
+    thrust_saturated: NDArray[np.bool_]
+    u_ground: NDArray[np.float64]
+    cop: NDArray[np.float64]
+    cop_valid: NDArray[np.bool_]
+    capture_point: NDArray[np.float64]
+    target: NDArray[np.float64]
+    omega: NDArray[np.float64]
+    stance: NDArray[np.int8]
+    phase: NDArray[np.uint8]
+    progress: NDArray[np.float64]
+    touchdown_t: NDArray[np.float64]
+    touchdown_foot: NDArray[np.int64]
+    touchdown_position: NDArray[np.float64]
+    touchdown_state: NDArray[np.float64]
+    status: str
+    message: str
+    t_end: float
+    steps: int
+    config: dict[str, float]
+    params: dict[str, Any]
+    settings: dict[str, Any]
+    version: str = _core.__version__
+
+    # ---- derived quantities -------------------------------------------------------------
+
+    @property
+    def model(self) -> _core.HarpyModel:
+        return _core.HarpyModel(_core.Params.from_dict(self.params))
+
+    def com(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Whole-robot CoM position and velocity (n, 3) each."""
+        return self.model.com(self.x)  # type: ignore[no-any-return]
+
+    def poincare(self, foot: int = 0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Times and reduced states (REDUCED_STATE_NAMES) at each touchdown of `foot`
+        (0 left, default) after walking started, located between integrator steps."""
+        start = self._walk_start()
+        sel = (self.touchdown_foot == foot) & (self.touchdown_t > start)
+        states = self.touchdown_state[sel]
+        if len(states) == 0:
+            return np.zeros(0), np.zeros((0, len(REDUCED_STATE_NAMES)))
+        return self.touchdown_t[sel], reduced_state(self.model, states)
+
+    def stride_changes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(times, max-norm change of the reduced state from the previous left touchdown)."""
+        t, z = self.poincare(0)
+        if len(t) < 2:
+            return np.zeros(0), np.zeros(0)
+        return t[1:], np.abs(np.diff(z, axis=0)).max(axis=1)
+
+    def converged_at(self, tol: float = 1e-3, strides: int = 5) -> float | None:
+        """Time of the first left touchdown that ends `strides` consecutive stride-to-stride
+        changes below `tol` (SI units), or None."""
+        t, d = self.stride_changes()
+        run = 0
+        for ti, di in zip(t, d):
+            run = run + 1 if di < tol else 0
+            if run >= strides:
+                return float(ti)
+        return None
+
+    def _walk_start(self) -> float:
+        walking = np.flatnonzero(self.phase != 0)
+        return float(self.t[walking[0]]) if len(walking) else math.inf
+
+    def foot_positions(self) -> NDArray[np.float64]:
+        """Feet positions (n, 2, 3), m."""
+        pts = self.model.points(self.x)
+        return np.stack([pts["foot_l"], pts["foot_r"]], axis=1)
+
+    def foot_slip(self) -> NDArray[np.float64]:
+        """Horizontal slip of the supporting foot over each contact interval after walking
+        started (m, one entry per stance): max distance from where the foot first touched."""
+        feet = self.foot_positions()
+        start = self._walk_start()
+        slips = []
+        for s in range(2):
+            contact = self.u_ground[:, 3 * s + 2] > 0.0
+            edges = np.flatnonzero(np.diff(contact.astype(np.int8)) != 0) + 1
+            bounds = np.concatenate([[0], edges, [len(contact)]])
+            for a, b in zip(bounds[:-1], bounds[1:]):
+                if contact[a] and self.t[a] > start and b - a > 1:
+                    d = feet[a:b, s, :2] - feet[a, s, :2]
+                    slips.append(float(np.sqrt((d**2).sum(axis=1)).max()))
+        return np.asarray(slips)
+
+    def summary(self, settle: float = 5.0) -> dict[str, Any]:
+        """Numbers of the walk, measured after `settle` s (or over the second half of a shorter
+        run): mean speed, step length and time, cost of transport, stride-to-stride
+        convergence, foot slip per step, peak torques and thrusts."""
+        com, vel = self.com()
+        t = self.t
+        t_a = settle if t[-1] > settle + 1.0 else t[-1] / 2
+        a = int(np.searchsorted(t, t_a))
+        dist = com[-1, 0] - com[a, 0]
+        span = t[-1] - t[a]
+        mean_speed = dist / span if span > 0 else float("nan")
+        # Steps: touchdowns alternating feet, after the first step started.
+        start = self._walk_start()
+        sel = self.touchdown_t > start
+        td_t, td_f, td_p = self.touchdown_t[sel], self.touchdown_foot[sel], self.touchdown_position[sel]
+        keep = np.concatenate([[True], td_f[1:] != td_f[:-1]]) if len(td_f) else np.zeros(0, bool)
+        td_t, td_p = td_t[keep], td_p[keep]
+        late = td_t > t_a
+        step_times = np.diff(td_t)[late[1:]] if len(td_t) > 1 else np.zeros(0)
+        step_lengths = np.diff(td_p[:, 0])[late[1:]] if len(td_t) > 1 else np.zeros(0)
+        # Positive mechanical work of the joints (hips: torque × rate; knees: actuator torque).
+        dt = np.diff(t, append=t[-1])
+        rates = self.x[:, 24:30]
+        power = np.concatenate([self.u_joint[:, :4] * rates[:, :4], self.knee_torque * rates[:, 4:]], axis=1)
+        work = float((np.clip(power, 0.0, None).sum(axis=1) * dt)[a:].sum())
+        params = _core.Params.from_dict(self.params)
+        weight = params.total_mass * params.g
+        thrust_norm = np.linalg.norm(self.u_thrust.reshape(-1, 2, 3), axis=2)
+        slips = self.foot_slip()
+        tc, dc = self.stride_changes()
+        return {
+            "status": self.status,
+            "message": self.message,
+            "duration": float(self.t_end),
+            "steps": int(self.steps),
+            "mean_speed": float(mean_speed),
+            "commanded_speed": float(self.config["speed"]),
+            "thrust_fraction": float(self.config["thrust_fraction"]),
+            "lateral_drift_max": float(np.abs(com[:, 1] - com[0, 1]).max()),
+            "step_time_mean": float(step_times.mean()) if len(step_times) else float("nan"),
+            "step_length_mean": float(step_lengths.mean()) if len(step_lengths) else float("nan"),
+            "cost_of_transport": work / (weight * dist) if dist > 0 else float("nan"),
+            "thrust_impulse_per_m": float((thrust_norm.sum(axis=1) * dt)[a:].sum() / dist) if dist > 0 else float("nan"),
+            "stride_change_last": float(dc[-1]) if len(dc) else float("nan"),
+            "converged_at": self.converged_at(),
+            "foot_slip_max": float(slips.max()) if len(slips) else 0.0,
+            "foot_slip_mean": float(slips.mean()) if len(slips) else 0.0,
+            "peak_hip_torque": float(np.abs(self.u_joint[:, :4]).max()),
+            "peak_knee_torque": float(np.abs(self.knee_torque).max()),
+            "peak_thrust": float(thrust_norm.max()),
+            "thrust_saturated_fraction": float(self.thrust_saturated.mean()),
+            "peak_ground_force": float(np.abs(self.u_ground[:, [2, 5]]).max()),
+        }
+
+    # ---- files --------------------------------------------------------------------------
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Writes an .npz (no pickles) atomically: arrays, status, config, params, version."""
+        meta = {
+            "status": self.status, "message": self.message, "t_end": self.t_end, "steps": self.steps,
+            "config": self.config, "params": self.params, "settings": self.settings, "version": self.version,
+            "units": "SI", "state_layout": dict(_core.STATE_LAYOUT),
+        }
+        arrays = {k: getattr(self, k) for k in _ARRAYS}
+        with atomic_open(path, "wb") as f:
+            np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> WalkResult:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            arrays = {k: z[k] for k in _ARRAYS}
+        return cls(**arrays, status=meta["status"], message=meta["message"], t_end=meta["t_end"], steps=meta["steps"],
+                   config=meta["config"], params=meta["params"], settings=meta["settings"], version=meta["version"])
+
+    def __repr__(self) -> str:
+        return f"WalkResult(status={self.status!r}, t_end={self.t_end:.3f}, steps={self.steps}, n={len(self.t)})"
+
+
+def _config_dict(config: ControllerConfig | Mapping[str, Any] | None, **overrides: Any) -> dict[str, float]:
+    if config is None:
+        cfg = ControllerConfig()
+    elif isinstance(config, ControllerConfig):
+        cfg = config
+    elif isinstance(config, Mapping):
+        cfg = ControllerConfig.from_dict(config)
+    else:
+        raise TypeError(f"config: expected a ControllerConfig or a dict, got {type(config).__name__}")
+    changes = {k: v for k, v in overrides.items() if v is not None}
+    return cfg.replace(**changes).to_dict() if changes else cfg.to_dict()
+
+
+def simulate_walk(
+    duration: float = 10.0,
+    speed: float | None = None,
+    thrust_fraction: float | None = None,
+    params: _core.Params | None = None,
+    config: ControllerConfig | Mapping[str, Any] | None = None,
+    pushes: Iterable[_core.Push] = (),
+    x0: ArrayLike | None = None,
+    *,
+    dt: float = 1e-3,
+    method: str = "semi_implicit",
+    record_every: int = 1,
+    drop_height: float = 0.02,
+    terrain: _core.Terrain | None = None,
+) -> WalkResult:
+    """Walks Harpy with the thrust-aware capture-point controller (seed section IV).
+
+    By default the robot starts in its balanced standing pose `drop_height` (2 cm) above the
+    ground, at rest, and walks at `speed` (default 0.3 m/s) with vertical thrust equal to
+    `thrust_fraction` (default 0.3) of its weight. `speed` and `thrust_fraction` override the
+    same fields of `config`. Integrator step `dt` (default 1 ms, semi-implicit contact); the
+    controller runs at config.control_dt. A fall or a blow-up ends the run with
+    ``status`` "fallen" / "diverged"; it does not raise. Releases the GIL; Ctrl-C stops it.
+    """
+    p = params if params is not None else _core.Params.default()
+    pushes = list(pushes)
+    cfg = _config_dict(config, speed=speed, thrust_fraction=thrust_fraction)
+    if x0 is None:
+        x0 = _core.standing_state(p, clearance=drop_height, terrain=terrain)
+    raw = _core.simulate_walk_raw(p, x0, cfg, float(duration), float(dt), method, pushes, int(record_every), terrain)
+    settings = {"duration": float(duration), "dt": float(dt), "method": method, "record_every": int(record_every),
+                "drop_height": float(drop_height), "pushes": [
+                    {"force": pu.force.tolist(), "point": pu.point.tolist(), "t0": pu.t0, "duration": pu.duration} for pu in pushes
+                ]}
+    return WalkResult(**{k: raw[k] for k in _ARRAYS}, status=raw["status"], message=raw["message"], t_end=raw["t_end"],
+                      steps=raw["steps"], config=cfg, params=p.to_dict(), settings=settings)

@@ -1,0 +1,119 @@
+//! Closed-loop walking from Python: `_core.simulate_walk_raw` returns a dict of numpy arrays
+//! that `harpy_rs.walk.WalkResult` wraps; `_core.controller_defaults` is the single source of
+//! the controller's default settings.
+
+use super::arrays::{array, fixed};
+use super::errors::{IntoPyResult, input_err, to_py};
+use super::model::{PyTerrain, pushes_from};
+use super::params::PyParams;
+use crate::control::ControllerConfig;
+use crate::dynamics::Model;
+use crate::error::HarpyError;
+use crate::integrate::Method;
+use crate::record::WalkRecord;
+use crate::sim::{Status, WalkSettings, simulate_walk};
+use crate::state::{NX, State};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// The controller's defaults as a dict (field → value).
+#[pyfunction]
+pub fn controller_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let c = ControllerConfig::default();
+    for name in ControllerConfig::FIELDS {
+        let v = c.get(name).unwrap_or(f64::NAN);
+        if *name == "first_swing" {
+            d.set_item(*name, v as i64)?;
+        } else {
+            d.set_item(*name, v)?;
+        }
+    }
+    Ok(d)
+}
+
+pub fn config_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<ControllerConfig> {
+    let mut c = ControllerConfig::default();
+    if let Some(d) = d {
+        for (k, v) in d.iter() {
+            let name: String = k.extract().map_err(|_| input_err("config key", "a string", k.repr().map(|r| r.to_string()).unwrap_or_default()))?;
+            let value: f64 = v.extract().map_err(|_| input_err(format!("config.{name}"), "a number", v.repr().map(|r| r.to_string()).unwrap_or_default()))?;
+            c.set(&name, value).py()?;
+        }
+    }
+    c.validate().py()?;
+    Ok(c)
+}
+
+fn bools<'py>(py: Python<'py>, v: Vec<bool>) -> Bound<'py, PyArray1<bool>> {
+    PyArray1::from_vec(py, v)
+}
+
+fn record_to_dict<'py>(py: Python<'py>, rec: WalkRecord) -> PyResult<Bound<'py, PyDict>> {
+    let n = rec.len();
+    let d = PyDict::new(py);
+    d.set_item("t", array(py, rec.t, &[n])?)?;
+    d.set_item("x", array(py, rec.x, &[n, NX])?)?;
+    d.set_item("u_joint", array(py, rec.u_joint, &[n, 6])?)?;
+    d.set_item("knee_torque", array(py, rec.knee_torque, &[n, 2])?)?;
+    d.set_item("u_thrust", array(py, rec.u_thrust, &[n, 6])?)?;
+    d.set_item("thrust_requested", array(py, rec.thrust_requested, &[n, 6])?)?;
+    d.set_item("thrust_saturated", bools(py, rec.thrust_saturated))?;
+    d.set_item("u_ground", array(py, rec.u_ground, &[n, 6])?)?;
+    d.set_item("cop", array(py, rec.cop, &[n, 3])?)?;
+    d.set_item("cop_valid", bools(py, rec.cop_valid))?;
+    d.set_item("capture_point", array(py, rec.capture_point, &[n, 2])?)?;
+    d.set_item("target", array(py, rec.target, &[n, 3])?)?;
+    d.set_item("omega", array(py, rec.omega, &[n])?)?;
+    d.set_item("stance", PyArray1::from_vec(py, rec.stance))?;
+    d.set_item("phase", PyArray1::from_vec(py, rec.phase))?;
+    d.set_item("progress", array(py, rec.progress, &[n])?)?;
+    let m = rec.touchdowns.len();
+    d.set_item("touchdown_t", array(py, rec.touchdowns.iter().map(|e| e.t).collect(), &[m])?)?;
+    d.set_item("touchdown_foot", PyArray1::from_vec(py, rec.touchdowns.iter().map(|e| e.foot as i64).collect()))?;
+    d.set_item("touchdown_position", array(py, rec.touchdowns.iter().flat_map(|e| e.position.as_slice().to_vec()).collect(), &[m, 3])?)?;
+    d.set_item("touchdown_state", array(py, rec.touchdowns.iter().flat_map(|e| e.state.to_vec()).collect(), &[m, NX])?)?;
+    d.set_item("status", rec.status.name())?;
+    d.set_item("message", rec.message)?;
+    d.set_item("t_end", rec.t_end)?;
+    d.set_item("steps", rec.steps)?;
+    Ok(d)
+}
+
+/// Runs the walking controller in closed loop (GIL released). Arguments are validated here;
+/// falls and blow-ups end the run with a status, they do not raise.
+#[pyfunction]
+#[pyo3(signature = (params, x0, config, duration, dt, method, pushes, record_every, terrain = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_walk_raw<'py>(
+    py: Python<'py>,
+    params: PyRef<'py, PyParams>,
+    x0: &Bound<'py, PyAny>,
+    config: Option<&Bound<'py, PyDict>>,
+    duration: f64,
+    dt: f64,
+    method: &str,
+    pushes: Option<&Bound<'py, PyAny>>,
+    record_every: usize,
+    terrain: Option<PyRef<'py, PyTerrain>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let model = Model::new(params.inner, terrain.map(|t| t.inner).unwrap_or_default()).py()?;
+    let x = State::from_slice("x0", &fixed::<NX>(x0, "x0", &[NX])?).py()?;
+    let cfg = config_from(config)?;
+    if record_every == 0 {
+        return Err(input_err("record_every", "an integer >= 1", 0));
+    }
+    let settings = WalkSettings { duration, dt, method: Method::parse(method).py()?, record_every };
+    let pushes = pushes_from(pushes)?;
+    let rec = py
+        .detach(|| {
+            let mut interrupt = || Python::attach(|py| py.check_signals().is_err());
+            simulate_walk(&model, &x, &cfg, &settings, &pushes, &mut interrupt)
+        })
+        .py()?;
+    if rec.status == Status::Interrupted {
+        return Err(to_py(HarpyError::Interrupted));
+    }
+    record_to_dict(py, rec)
+}
