@@ -19,7 +19,7 @@ use crate::params::Params;
 use crate::so3::hat;
 use crate::state::{GAMMA, NA, PHI_H, PHI_K, State};
 use crate::terrain::Terrain;
-use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 pub type Mat10 = SMatrix<f64, 10, 10>;
 pub type Vec10 = SVector<f64, 10>;
@@ -111,6 +111,73 @@ pub struct Frame {
     i_k: [Matrix3<f64>; 2],
 }
 
+/// Cholesky factor M̃ = L Lᵀ of the 10×10 mass matrix with straight-line triangular solves.
+/// It sits in the step loop (one factorisation and 4–8 solves per step); the fixed-size loops
+/// here compile to about a fifth of the instructions of the generic nalgebra solve.
+#[derive(Debug, Clone, Copy)]
+pub struct MassFactor {
+    /// Row-major lower triangle of L.
+    l: [[f64; 10]; 10],
+    inv_diag: [f64; 10],
+}
+
+impl MassFactor {
+    pub fn new(m: &Mat10) -> Option<Self> {
+        let mut l = [[0.0; 10]; 10];
+        let mut inv_diag = [0.0; 10];
+        for i in 0..10 {
+            for j in 0..=i {
+                let mut sum = m[(i, j)];
+                for k in 0..j {
+                    sum -= l[i][k] * l[j][k];
+                }
+                if i == j {
+                    if !(sum > 0.0) {
+                        return None;
+                    }
+                    let d = sum.sqrt();
+                    l[i][i] = d;
+                    inv_diag[i] = 1.0 / d;
+                } else {
+                    l[i][j] = sum * inv_diag[j];
+                }
+            }
+        }
+        Some(MassFactor { l, inv_diag })
+    }
+
+    /// M̃⁻¹ b.
+    pub fn solve(&self, b: &Vec10) -> Vec10 {
+        let l = &self.l;
+        let mut y = [0.0; 10];
+        for i in 0..10 {
+            let mut sum = b[i];
+            for k in 0..i {
+                sum -= l[i][k] * y[k];
+            }
+            y[i] = sum * self.inv_diag[i];
+        }
+        for i in (0..10).rev() {
+            let mut sum = y[i];
+            for k in (i + 1)..10 {
+                sum -= l[k][i] * y[k];
+            }
+            y[i] = sum * self.inv_diag[i];
+        }
+        Vec10::from(y)
+    }
+}
+
+/// Everything about a state that the controller and the stepper both need, computed once:
+/// kinematics, M̃ and its Cholesky factor, h̃ (body-coordinate convention).
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    pub frame: Frame,
+    pub mass: Mat10,
+    pub chol: MassFactor,
+    pub bias: Vec10,
+}
+
 /// Result of one forward-dynamics evaluation.
 #[derive(Debug, Clone, Copy)]
 pub struct ForwardResult {
@@ -141,6 +208,24 @@ impl Model {
             i_k: [rot(&kin.legs[0].rot_thigh, &self.geo.i_k[0]), rot(&kin.legs[1].rot_thigh, &self.geo.i_k[1])],
             kin,
         }
+    }
+
+    /// Kinematics, M̃ (factorised) and h̃ at x.
+    pub fn prepare(&self, x: &State) -> Result<Prepared> {
+        let frame = self.frame(x);
+        let mass = self.mass_matrix_body(&frame);
+        let chol = MassFactor::new(&mass).ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
+        let bias = self.bias_body(x, &frame);
+        Ok(Prepared { frame, mass, chol, bias })
+    }
+
+    /// As `prepare`, writing into an existing value (the step loop keeps two and swaps them).
+    pub fn prepare_into(&self, x: &State, out: &mut Prepared) -> Result<()> {
+        out.frame = self.frame(x);
+        out.mass = self.mass_matrix_body(&out.frame);
+        out.chol = MassFactor::new(&out.mass).ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
+        out.bias = self.bias_body(x, &out.frame);
+        Ok(())
     }
 
     /// M̃ (10×10) in body coordinates, by the composite-rigid-body rule.
@@ -265,7 +350,7 @@ impl Model {
 
     /// Solves M̃ ã = rhs and maps ã to a (p̈_B = R_B a_B). Knee rows are set by the caller.
     fn solve_body(&self, x: &State, m: &Mat10, rhs: &Vec10) -> Result<Vec12> {
-        let chol = Cholesky::new(*m)
+        let chol = MassFactor::new(m)
             .ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
         let ab = chol.solve(rhs);
         Ok(self.body_to_world_accel(x, &ab))
@@ -366,7 +451,11 @@ impl Model {
 
     /// The world positions of the mass elements and named points.
     pub fn points(&self, x: &State) -> Points {
-        let kin = Kinematics::new(&self.geo, x);
+        self.points_from(x, &Kinematics::new(&self.geo, x))
+    }
+
+    /// Named points from precomputed kinematics.
+    pub fn points_from(&self, x: &State, kin: &Kinematics) -> Points {
         let w = |r: &Vector3<f64>| x.p + x.r * r;
         let leg = |s: usize| {
             let l = &kin.legs[s];
@@ -440,6 +529,24 @@ impl Model {
         out
     }
 
+    /// Whole-robot CoM position and velocity from precomputed kinematics.
+    pub fn com_from(&self, x: &State, kin: &Kinematics) -> (Vector3<f64>, Vector3<f64>) {
+        let p = &self.params;
+        let v_b = x.r.transpose() * x.pd;
+        let mut c = Vector3::zeros();
+        let mut v = Vector3::zeros();
+        for s in [LEFT, RIGHT] {
+            let l = &kin.legs[s];
+            c += l.r_h * p.m_h + l.r_k * p.m_k;
+            v += point_velocity_body(kin, Chain::Pelvis(s), &l.r_h, &x.w, &v_b, &x.qd) * p.m_h
+                + point_velocity_body(kin, Chain::Thigh(s), &l.r_k, &x.w, &v_b, &x.qd) * p.m_k;
+        }
+        let m = p.total_mass();
+        // The body's own velocity is v_b (its CoM is the origin p_B).
+        v += v_b * p.m_b;
+        (x.p + x.r * (c / m), x.r * (v / m))
+    }
+
     /// Whole-robot CoM position and velocity, inertial.
     pub fn com(&self, x: &State) -> (Vector3<f64>, Vector3<f64>) {
         let mut c = Vector3::zeros();
@@ -468,7 +575,10 @@ impl Model {
     /// Knee torques the actuators supply (N·m): the massless lower leg is in equilibrium, so the
     /// actuator balances the ground force's moment about the knee joint, τ_k = −(∂p_F/∂φ_k)·f_F.
     pub fn knee_torques(&self, x: &State, ground: &[Vector3<f64>; 2]) -> [f64; 2] {
-        let kin = Kinematics::new(&self.geo, x);
+        self.knee_torques_from(x, &Kinematics::new(&self.geo, x), ground)
+    }
+
+    pub fn knee_torques_from(&self, x: &State, kin: &Kinematics, ground: &[Vector3<f64>; 2]) -> [f64; 2] {
         [LEFT, RIGHT].map(|s| -(x.r * kin.legs[s].dr_f_dphik).dot(&ground[s]))
     }
 

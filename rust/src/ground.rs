@@ -142,16 +142,16 @@ pub fn implicit_contact(
                 Piece::SlideNeg => (p.mu_v, 1.0, mu * ln),
             };
             for j in 0..n {
-                sys[(i, j)] = a * h * g[(i, j)] + if i == j { b } else { 0.0 };
+                sys[(i, j)] = a * h * g[(i, j)];
             }
+            sys[(i, i)] += b;
             rhs[i] = c - a * u_free[i];
         }
-        let sub = sys.view((0, 0), (n, n)).into_owned();
-        let Some(sol) = sub.lu().solve(&rhs.rows(0, n).into_owned()) else {
+        // Rows of absent feet stay identity with zero right-hand side: a fixed 6×6 solve
+        // without allocation.
+        let Some(new_lam) = sys.lu().solve(&rhs) else {
             return (lam, MAX_ITER + 1);
         };
-        let mut new_lam = ContactVec::zeros();
-        new_lam.rows_mut(0, n).copy_from(&sol);
         let u = u_free + g * new_lam * h;
         // Re-select each row's piece from the new solution.
         let mut changed = false;
@@ -179,7 +179,8 @@ pub fn implicit_contact(
                 changed = true;
             }
         }
-        let normal_moved = (0..feet.len()).any(|k| (new_lam[3 * k] - lam[3 * k]).abs() > 1e-12 * (1.0 + lam[3 * k].abs()));
+        // The friction rows use the normal force of the last iterate: stop once it settles.
+        let normal_moved = (0..feet.len()).any(|k| (new_lam[3 * k] - lam[3 * k]).abs() > 1e-10 * (1.0 + lam[3 * k].abs()));
         lam = new_lam;
         if !changed && !normal_moved {
             return (lam, iters);

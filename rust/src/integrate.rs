@@ -12,13 +12,13 @@
 //! docs/model.md gives the measurements behind the choice (convergence orders, foot slip,
 //! accuracy against fine-step runs).
 
-use crate::dynamics::{BodyForce, Inputs, Model, Servo, Vec10};
+use crate::dynamics::{BodyForce, Inputs, MassFactor, Model, Prepared, Servo, Vec10};
 use crate::error::{HarpyError, Result};
 use crate::ground::{self, ActiveFoot, ContactMat, ContactVec, MAX_ROWS};
 use crate::kinematics::{Chain, LEFT, RIGHT, generalized_force, point_velocity_body};
 use crate::so3;
 use crate::state::{PHI_K, State};
-use nalgebra::{Cholesky, Vector3};
+use nalgebra::Vector3;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
@@ -140,7 +140,7 @@ fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -
 }
 
 /// M̃⁻¹ Aᵀ (one column per active row) and the Delassus matrix G = A M̃⁻¹ Aᵀ.
-fn delassus(chol: &Cholesky<f64, nalgebra::Const<10>>, rows: &ContactRows) -> ([Vec10; MAX_ROWS], ContactMat) {
+fn delassus(chol: &MassFactor, rows: &ContactRows) -> ([Vec10; MAX_ROWS], ContactMat) {
     let n = 3 * rows.n_feet;
     let mut minv_at = [Vec10::zeros(); MAX_ROWS];
     let mut g = ContactMat::zeros();
@@ -179,9 +179,25 @@ impl Stepper {
 
     /// As `step`, with joint servos integrated along (see `Servo`).
     pub fn step_with_servo(&self, model: &Model, x: &State, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
+        match self.method {
+            Method::Rk4 => {
+                let out = rk4_step(model, x, u, servo, ext, self.dt)?;
+                check_state(&out.0)?;
+                Ok(out)
+            }
+            Method::SemiImplicit => {
+                let prep = model.prepare(x).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+                self.step_prepared(model, x, &prep, u, servo, ext)
+            }
+        }
+    }
+
+    /// As `step_with_servo`, reusing kinematics and mass matrix already computed at x (the
+    /// closed loop shares them with the controller). RK4 uses them for its first stage only.
+    pub fn step_prepared(&self, model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
         let out = match self.method {
             Method::Rk4 => rk4_step(model, x, u, servo, ext, self.dt),
-            Method::SemiImplicit => semi_implicit_step(model, x, u, servo, ext, self.dt),
+            Method::SemiImplicit => semi_implicit_step(model, x, prep, u, servo, ext, self.dt),
         }?;
         check_state(&out.0)?;
         Ok(out)
@@ -266,7 +282,7 @@ pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
     if rows.n_feet == 0 {
         return None;
     }
-    let chol = Cholesky::new(model.mass_matrix_body(&fr))?;
+    let chol = MassFactor::new(&model.mass_matrix_body(&fr))?;
     let (_, g) = delassus(&chol, &rows);
     let mut lam_max: f64 = 0.0;
     for k in 0..rows.n_feet {
@@ -283,9 +299,9 @@ pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
     if lam_max > 0.0 { Some(2.785 / lam_max) } else { None }
 }
 
-fn semi_implicit_step(model: &Model, x: &State, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
-    let fr = model.frame(x);
-    let mut mass = model.mass_matrix_body(&fr);
+fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
+    let fr = &prep.frame;
+    let mut mass = prep.mass;
     let mut u = *u;
     let mut knee_acc = [u.joint[4], u.joint[5]];
     if let Some(sv) = servo {
@@ -302,16 +318,23 @@ fn semi_implicit_step(model: &Model, x: &State, u: &Inputs, servo: Option<&Servo
             }
         }
     }
-    let chol = Cholesky::new(mass).ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
+    let servo_chol;
+    let chol = match servo {
+        None => &prep.chol,
+        Some(_) => {
+            servo_chol = MassFactor::new(&mass).ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
+            &servo_chol
+        }
+    };
     let no_ground = [Vector3::zeros(); 2];
-    let rhs0 = model.input_forces_body(x, &fr, &u, &no_ground, ext) - model.bias_body(x, &fr);
+    let rhs0 = model.input_forces_body(x, fr, &u, &no_ground, ext) - prep.bias;
     let mut acc = chol.solve(&rhs0);
     let knee_rate = [x.qd[PHI_K[0]] + h * knee_acc[0], x.qd[PHI_K[1]] + h * knee_acc[1]];
 
     let rows = contact_rows(model, x, &fr.kin);
     let mut info = StepInfo::default();
     if rows.n_feet > 0 {
-        let (minv_at, g) = delassus(&chol, &rows);
+        let (minv_at, g) = delassus(chol, &rows);
         // Free end-of-step foot velocities (the step's frame: ṽ⁺ = ṽ + h ã).
         let vb = x.r.transpose() * x.pd;
         let w1 = x.w + Vector3::new(acc[0], acc[1], acc[2]) * h;

@@ -260,10 +260,8 @@ impl Default for WalkSettings {
 }
 
 /// Signed distances of the two feet to the terrain.
-fn foot_gaps(model: &Model, x: &State) -> ([f64; 2], [Vector3<f64>; 2]) {
-    let pts = model.points(x);
-    let feet = [pts.legs[0].foot, pts.legs[1].foot];
-    ([ground::penetration(&model.terrain, &feet[0]).0, ground::penetration(&model.terrain, &feet[1]).0], feet)
+fn foot_gaps(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -> [f64; 2] {
+    [0, 1].map(|s| ground::penetration(&model.terrain, &(x.p + x.r * kin.legs[s].r_f)).0)
 }
 
 /// Runs the walking controller in closed loop from x0. Never fails on a fall or a blow-up:
@@ -298,13 +296,16 @@ pub fn simulate_walk(
     let mut x = *x0;
     let mut last_ground = [Vector3::zeros(); 2];
     let mut buf = [BodyForce::default(); MAX_ACTIVE_PUSHES];
-    let (mut gaps, _) = foot_gaps(model, &x);
+    // Two buffers for the per-state kinematics and mass matrix, swapped each step.
+    let mut prep = Box::new(model.prepare(&x)?);
+    let mut next = prep.clone();
+    let mut gaps = foot_gaps(model, &x, &prep.frame.kin);
     let h = settings.dt;
-    let record = |rec: &mut WalkRecord, t: f64, x: &State, out: &crate::control::TickOutput, g: &[Vector3<f64>; 2]| {
+    let record = |rec: &mut WalkRecord, t: f64, x: &State, kin: &crate::kinematics::Kinematics, out: &crate::control::TickOutput, g: &[Vector3<f64>; 2]| {
         rec.t.push(t);
         rec.x.extend_from_slice(&x.to_array());
         rec.u_joint.extend_from_slice(&out.inputs.joint);
-        rec.knee_torque.extend_from_slice(&model.knee_torques(x, g));
+        rec.knee_torque.extend_from_slice(&model.knee_torques_from(x, kin, g));
         for f in out.thrust.forces.iter() {
             rec.u_thrust.extend_from_slice(f.as_slice());
         }
@@ -315,8 +316,8 @@ pub fn simulate_walk(
         for f in g.iter() {
             rec.u_ground.extend_from_slice(f.as_slice());
         }
-        let pts = model.points(x);
-        match crate::rom::cop(&[pts.legs[0].foot, pts.legs[1].foot], g) {
+        let feet = [x.p + x.r * kin.legs[0].r_f, x.p + x.r * kin.legs[1].r_f];
+        match crate::rom::cop(&feet, g) {
             Some(c) => {
                 rec.cop.extend_from_slice(c.as_slice());
                 rec.cop_valid.push(true);
@@ -341,15 +342,20 @@ pub fn simulate_walk(
             break;
         }
         t = k as f64 * cfg.control_dt;
-        let out = ctrl.tick(model, &x, t, &last_ground);
+        let out = ctrl.tick(model, &x, &prep, t, &last_ground);
         let mut applied = [Vector3::zeros(); 2];
         let x_tick = x;
+        let kin_tick = prep.frame.kin;
         for j in 0..n_sub {
             let ts = t + j as f64 * h;
             let m = active_pushes(pushes, ts, h, &mut buf);
-            match stepper.step(model, &x, &out.inputs, &buf[..m]) {
+            let stepped = stepper.step_prepared(model, &x, &prep, &out.inputs, None, &buf[..m]).and_then(|(x1, info)| {
+                model.prepare_into(&x1, &mut next).map_err(|e| crate::integrate::StepFailure::Diverged(e.to_string()))?;
+                Ok((x1, info))
+            });
+            match stepped {
                 Ok((x1, info)) => {
-                    let (gaps1, _) = foot_gaps(model, &x1);
+                    let gaps1 = foot_gaps(model, &x1, &next.frame.kin);
                     for s in 0..2 {
                         if gaps[s] > 0.0 && gaps1[s] <= 0.0 {
                             let alpha = gaps[s] / (gaps[s] - gaps1[s]);
@@ -360,6 +366,7 @@ pub fn simulate_walk(
                     }
                     gaps = gaps1;
                     x = x1;
+                    std::mem::swap(&mut prep, &mut next);
                     applied = info.ground;
                 }
                 Err(fail) => {
@@ -369,7 +376,7 @@ pub fn simulate_walk(
                     };
                     rec.message = format!("t = {ts:.6} s: {}", fail.message(settings.method, h));
                     if k % rec_every == 0 {
-                        record(&mut rec, t, &x_tick, &out, &last_ground);
+                        record(&mut rec, t, &x_tick, &kin_tick, &out, &last_ground);
                     }
                     rec.t_end = ts;
                     break 'ticks;
@@ -377,11 +384,11 @@ pub fn simulate_walk(
             }
         }
         if k % rec_every == 0 {
-            record(&mut rec, t, &x_tick, &out, &applied);
+            record(&mut rec, t, &x_tick, &kin_tick, &out, &applied);
         }
         last_ground = applied;
         rec.t_end = t + cfg.control_dt;
-        if let Some(why) = ctrl.fallen(model, &x) {
+        if let Some(why) = ctrl.fallen(model, &x, &prep) {
             rec.status = Status::Fallen;
             rec.message = format!("fell at t = {:.3} s: {why}", rec.t_end);
             break;

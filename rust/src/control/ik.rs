@@ -38,7 +38,8 @@ pub struct IkSolution {
 /// Solves for the joint angles that reach `target`; unreachable targets give the closest
 /// reachable point (damped least squares), with the residual reported.
 pub fn solve(geo: &Geometry, side: usize, target: &Vector3<f64>, q0: &[f64; 3]) -> IkSolution {
-    const TOL: f64 = 1e-9;
+    // 0.1 µm: far below what the joint PD tracks; two Newton steps from the last tick.
+    const TOL: f64 = 1e-7;
     const DAMPING: f64 = 1e-6;
     let mut q = *q0;
     q[2] = q[2].clamp(KNEE_MIN, KNEE_MAX);

@@ -12,12 +12,12 @@ pub mod placement;
 pub mod swing;
 pub mod thrust;
 
-use crate::dynamics::{Inputs, Model};
+use crate::dynamics::{Inputs, Model, Prepared};
 use crate::error::{HarpyError, Result};
 use crate::kinematics::{LEFT, RIGHT};
 use crate::state::{GAMMA, PHI_H, PHI_K, State};
 use gait::Phase;
-use nalgebra::{Cholesky, Matrix2, Vector2, Vector3};
+use nalgebra::{Matrix2, Vector2, Vector3};
 
 /// Controller settings; every default is documented where it is set (`Default`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -313,13 +313,14 @@ impl Controller {
         })
     }
 
-    /// One control tick at time t; `ground` are the ground forces applied over the last step.
-    pub fn tick(&mut self, model: &Model, x: &State, t: f64, ground: &[Vector3<f64>; 2]) -> TickOutput {
+    /// One control tick at time t; `ground` are the ground forces applied over the last step,
+    /// `prep` the kinematics and mass matrix at x (shared with the stepper).
+    pub fn tick(&mut self, model: &Model, x: &State, prep: &Prepared, t: f64, ground: &[Vector3<f64>; 2]) -> TickOutput {
         let cfg = self.cfg;
         let p = &model.params;
         let mass = p.total_mass();
-        let (c, cv) = model.com(x);
-        let pts = model.points(x);
+        let (c, cv) = model.com_from(x, &prep.frame.kin);
+        let pts = model.points_from(x, &prep.frame.kin);
         let feet = [pts.legs[LEFT].foot, pts.legs[RIGHT].foot];
         let w_world = x.r * x.w;
 
@@ -433,8 +434,7 @@ impl Controller {
             Phase::Single { .. } => 1.0,
             _ => 0.5,
         };
-        let fr = model.frame(x);
-        let mut minv: Option<Cholesky<f64, nalgebra::Const<10>>> = None;
+        let fr = &prep.frame;
         for s in [LEFT, RIGHT] {
             let swinging = matches!(self.phase, Phase::Single { stance, .. } if stance != s);
             let supporting = !swinging && (self.landed[s] || !matches!(self.phase, Phase::Standing { .. }));
@@ -467,9 +467,7 @@ impl Controller {
                 joint[PHI_K[s]] = cfg.stance_knee_kp * (q_des[2] - q[2]) + cfg.stance_knee_kd * (qd_des[2] - qd[2]);
             } else {
                 // Free leg: acceleration gains through the leg's effective 2×2 joint inertia.
-                let chol = minv.get_or_insert_with(|| {
-                    Cholesky::new(model.mass_matrix_body(&fr)).expect("mass matrix is positive definite")
-                });
+                let chol = &prep.chol;
                 let (ig, ip) = (6 + s, 8 + s);
                 let cg = chol.solve(&crate::dynamics::Vec10::ith(ig, 1.0));
                 let cp = chol.solve(&crate::dynamics::Vec10::ith(ip, 1.0));
@@ -484,7 +482,7 @@ impl Controller {
         }
         // Static inverse dynamics feed-forward on the hips: h − Q(thrust, expected ground).
         let u_thr = Inputs { joint: [0.0; 6], thrust: alloc.forces };
-        let ff = model.bias_body(x, &fr) - model.input_forces_body(x, &fr, &u_thr, &expected, &[]);
+        let ff = prep.bias - model.input_forces_body(x, fr, &u_thr, &expected, &[]);
         for k in 0..4 {
             joint[k] += ff[6 + k];
         }
@@ -531,8 +529,8 @@ impl Controller {
     }
 
     /// Fall test: CoM below `fall_height_fraction` z0 or tilt beyond `fall_tilt`.
-    pub fn fallen(&self, model: &Model, x: &State) -> Option<String> {
-        let (c, _) = model.com(x);
+    pub fn fallen(&self, model: &Model, x: &State, prep: &Prepared) -> Option<String> {
+        let (c, _) = model.com_from(x, &prep.frame.kin);
         let h = c.z - model.terrain.height(c.x, c.y);
         if h < self.cfg.fall_height_fraction * self.cfg.z0 {
             return Some(format!("CoM {h:.3} m above the ground, below {:.3} m", self.cfg.fall_height_fraction * self.cfg.z0));
