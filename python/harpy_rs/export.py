@@ -1,0 +1,796 @@
+"""Model export (URDF, MJCF) and state converters for Pinocchio and MuJoCo (issue 6).
+
+``Params.to_urdf(path)`` and ``Params.to_mjcf(path)`` call :func:`write_urdf` and
+:func:`write_mjcf` here; call those directly for the options. ``docs/export.md`` states what each
+format cannot express (the massless, acceleration-driven knee; the compliant Stribeck ground;
+thrusters as forces) and how the export approximates it.
+
+The exported tree (left leg; the right one mirrors y, inertias S I S, S = diag(1, -1, 1))::
+
+    body (free)                      frame at p_B, R_B; m_b, i_b about p_B
+    └─ joint pelvis_l  (x axis)      at l1 in the body frame          angle γ_h
+       link pelvis_l_link            frame R_B Rx(γ), origin p_P; m_h, i_h at l2
+       └─ joint hip_l  (y axis)      at l2 in the pelvis frame        angle φ_h
+          link thigh_l_link          frame R_B Rx Ry, origin p_H; m_k, i_k at l3
+          ├─ knee_mass_l             frame at p_K (l3)
+          └─ joint knee_l (−y axis)  at l3 + [0, 0, −l4b]             angle φ_k
+             link shank_l_link       massless crank of the parallel linkage
+             └─ foot_l               at [−l4a, 0, 0]: p_F = p_K + R l4(φ_k) exactly
+
+The lower leg is a parallelogram: the foot moves on a circle of radius l4a about a point fixed in
+the thigh frame, so a revolute joint about −y at the circle's centre, turned by φ_k, reproduces
+l4(φ_k) = [−l4a cos φ_k, 0, −(l4b + l4a sin φ_k)] exactly (as kinematics; the crank carries no
+mass). Thrusters are frames/sites ``thruster_l``/``thruster_r`` at lt.
+
+State converters (numpy only, single states (30,) or stacks (N, 30))::
+
+    qpos, qvel = to_mujoco(x)              # [p_B, qw qx qy qz, joints], [ṗ_B (world), ω_B^B, rates]
+    x = from_mujoco(qpos, qvel)
+    q, v = to_pinocchio(x)                 # [p_B, qx qy qz qw, joints], [R_Bᵀṗ_B, ω_B^B, rates]
+    x = from_pinocchio(q, v)
+
+Joint order in both: pelvis_l, hip_l, knee_l, pelvis_r, hip_r, knee_r (depth-first, left leg
+first); ``knee=False`` drops the two knees (models with the knee locked or fixed), and the
+inverse converters then need ``knee_angle``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from .state import SIZE, slice_of
+
+__all__ = [
+    "JOINTS",
+    "JOINTS_NO_KNEE",
+    "URDF_ZERO_KNEE",
+    "write_urdf",
+    "write_mjcf",
+    "urdf_string",
+    "mjcf_string",
+    "mjcf_contact",
+    "rotation_to_quaternion",
+    "quaternion_to_rotation",
+    "to_mujoco",
+    "from_mujoco",
+    "to_pinocchio",
+    "from_pinocchio",
+    "accel_to_mujoco",
+    "accel_from_mujoco",
+    "accel_to_pinocchio",
+    "accel_from_pinocchio",
+    "mujoco_apply_forces",
+    "pinocchio_external_forces",
+]
+
+#: Joint names of the exported models, in the order of qpos/qvel (MuJoCo) and q/v (Pinocchio)
+#: after the free joint.
+JOINTS: tuple[str, ...] = ("pelvis_l", "hip_l", "knee_l", "pelvis_r", "hip_r", "knee_r")
+#: The same without the knees (knee locked or fixed).
+JOINTS_NO_KNEE: tuple[str, ...] = ("pelvis_l", "hip_l", "pelvis_r", "hip_r")
+
+#: Knee angle of the URDF zero pose in the paper's convention (the default standing knee), rad.
+URDF_ZERO_KNEE: float = 0.4398
+
+_SIDES = (("l", 1.0), ("r", -1.0))
+_KNEE_MODES_URDF = ("joint", "fixed")
+_KNEE_MODES_MJCF = ("servo", "fixed")
+
+
+# ---------------------------------------------------------------------------------------------
+# small helpers
+
+
+def _err(field: str, expected: str, got: Any) -> _core.InvalidInputError:
+    return _core.InvalidInputError(f"{field}: expected {expected}, got {got!r}")
+
+
+def _num(v: float) -> str:
+    """Shortest text that round-trips the float exactly."""
+    v = float(v)
+    if v == 0.0:
+        return "0"
+    return repr(v)
+
+
+def _vec(v: ArrayLike) -> str:
+    return " ".join(_num(c) for c in np.asarray(v, dtype=float).reshape(-1))
+
+
+def _mirror(v: NDArray[np.float64], sign: float) -> NDArray[np.float64]:
+    return np.array([v[0], sign * v[1], v[2]])
+
+
+def _mirror_inertia(i: NDArray[np.float64], sign: float) -> NDArray[np.float64]:
+    s = np.diag([1.0, sign, 1.0])
+    j = s @ i @ s
+    return 0.5 * (j + j.T)
+
+
+def _params_dict(params: Any) -> dict[str, Any]:
+    if not isinstance(params, _core.Params):
+        raise TypeError(f"params: expected a harpy_rs.Params, got {type(params).__name__}")
+    d = params.to_dict()
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        out[k] = np.asarray(v, dtype=float) if isinstance(v, list) else float(v)
+    return out
+
+
+def _knee_pair(knee_angle: ArrayLike | None, field: str = "knee_angle") -> NDArray[np.float64]:
+    if knee_angle is None:
+        return np.array([URDF_ZERO_KNEE, URDF_ZERO_KNEE])
+    a = np.asarray(knee_angle, dtype=float)
+    if a.shape == ():
+        a = np.array([float(a), float(a)])
+    if a.shape != (2,) or not np.all(np.isfinite(a)):
+        raise _err(field, "a finite angle or (left, right) pair, rad", knee_angle)
+    return a
+
+
+def _l4(p: dict[str, Any], phi_k: float) -> NDArray[np.float64]:
+    return np.array([-p["l4a"] * math.cos(phi_k), 0.0, -(p["l4b"] + p["l4a"] * math.sin(phi_k))])
+
+
+def _positive(v: float, field: str) -> float:
+    v = float(v)
+    if not (math.isfinite(v) and v > 0.0):
+        raise _err(field, "a finite number > 0", v)
+    return v
+
+
+def _atomic_write(path: str | os.PathLike[str], text: str) -> Path:
+    """Writes text to path through a temporary file in the same directory and os.replace, so a
+    reader never sees a half-written file."""
+    target = Path(os.fspath(path))
+    directory = target.parent if str(target.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return target
+
+
+def _standing_height(params: Any, knee: NDArray[np.float64], clearance: float) -> tuple[NDArray[np.float64], float] | None:
+    """Sagittal hip angles and p_B,z of the balanced standing pose (foot points `clearance`
+    above z = 0), or None if the parameters admit none."""
+    try:
+        x = _core.standing_state(params, phi_k=float(np.mean(knee)), clearance=clearance)
+    except _core.HarpyError:
+        return None
+    return x[slice_of("phi_h")].copy(), float(x[slice_of("p_B")][2])
+
+
+# ---------------------------------------------------------------------------------------------
+# URDF
+
+
+def _urdf_inertial(mass: float, com: NDArray[np.float64], inertia: NDArray[np.float64], pad: str) -> str:
+    i = inertia
+    return (
+        f"{pad}<inertial>\n"
+        f'{pad}  <origin xyz="{_vec(com)}" rpy="0 0 0"/>\n'
+        f'{pad}  <mass value="{_num(mass)}"/>\n'
+        f'{pad}  <inertia ixx="{_num(i[0, 0])}" ixy="{_num(i[0, 1])}" ixz="{_num(i[0, 2])}" '
+        f'iyy="{_num(i[1, 1])}" iyz="{_num(i[1, 2])}" izz="{_num(i[2, 2])}"/>\n'
+        f"{pad}</inertial>\n"
+    )
+
+
+def urdf_string(
+    params: Any,
+    *,
+    knee: str = "joint",
+    knee_angle: ArrayLike | None = None,
+    foot_radius: float = 0.005,
+    name: str = "harpy",
+) -> str:
+    """The URDF text of the model (see :func:`write_urdf`)."""
+    if knee not in _KNEE_MODES_URDF:
+        raise _err("knee", f"one of {_KNEE_MODES_URDF}", knee)
+    p = _params_dict(params)
+    kq = _knee_pair(knee_angle)
+    r_foot = _positive(foot_radius, "foot_radius")
+    lim = 'lower="-3.141592653589793" upper="3.141592653589793" effort="1000" velocity="1000"'
+    out = [
+        '<?xml version="1.0"?>\n',
+        f"<!-- Harpy (harpy-rs {_core.__version__}): the seed paper's lumped model; see docs/export.md.\n"
+        "     SI units. Joint limits are placeholders (the model has none). The knee joint drives a\n"
+        "     massless crank: lock it (e.g. pinocchio.buildReducedModel) for dynamics. The compliant\n"
+        "     Stribeck ground and the thrust forces are not part of URDF. -->\n",
+        f"<robot name={quoteattr(name)}>\n",
+        '  <link name="body">\n',
+        _urdf_inertial(p["m_b"], np.zeros(3), 0.5 * (p["i_b"] + p["i_b"].T), "    "),
+        "  </link>\n",
+    ]
+
+    def fixed_point(link: str, parent: str, xyz: NDArray[np.float64], sphere: bool = False) -> None:
+        out.append(f'  <link name="{link}">\n')
+        if sphere:
+            geom = f'<geometry><sphere radius="{_num(r_foot)}"/></geometry>'
+            out.append(f"    <visual>{geom}</visual>\n    <collision>{geom}</collision>\n")
+        out.append("  </link>\n")
+        out.append(
+            f'  <joint name="{link}_fixed" type="fixed">\n'
+            f'    <parent link="{parent}"/>\n    <child link="{link}"/>\n'
+            f'    <origin xyz="{_vec(xyz)}" rpy="0 0 0"/>\n  </joint>\n'
+        )
+
+    def revolute(joint: str, parent: str, child: str, xyz: NDArray[np.float64], axis: str) -> None:
+        out.append(
+            f'  <joint name="{joint}" type="revolute">\n'
+            f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
+            f'    <origin xyz="{_vec(xyz)}" rpy="0 0 0"/>\n    <axis xyz="{axis}"/>\n'
+            f"    <limit {lim}/>\n  </joint>\n"
+        )
+
+    for k, (s, sign) in enumerate(_SIDES):
+        l1, l2, l3, lt = (_mirror(p[n], sign) for n in ("l1", "l2", "l3", "lt"))
+        i_h, i_k = _mirror_inertia(p["i_h"], sign), _mirror_inertia(p["i_k"], sign)
+        out.append(f'  <link name="pelvis_{s}_link">\n')
+        out.append(_urdf_inertial(p["m_h"], l2, i_h, "    "))
+        out.append("  </link>\n")
+        revolute(f"pelvis_{s}", "body", f"pelvis_{s}_link", l1, "1 0 0")
+        out.append(f'  <link name="thigh_{s}_link">\n')
+        out.append(_urdf_inertial(p["m_k"], l3, i_k, "    "))
+        out.append("  </link>\n")
+        revolute(f"hip_{s}", f"pelvis_{s}_link", f"thigh_{s}_link", l2, "0 1 0")
+        fixed_point(f"knee_mass_{s}", f"thigh_{s}_link", l3)
+        if knee == "joint":
+            # Massless crank: no <inertial> element (zero mass and inertia).
+            out.append(f'  <link name="shank_{s}_link"/>\n')
+            revolute(f"knee_{s}", f"thigh_{s}_link", f"shank_{s}_link", l3 + np.array([0.0, 0.0, -p["l4b"]]), "0 -1 0")
+            fixed_point(f"foot_{s}", f"shank_{s}_link", np.array([-p["l4a"], 0.0, 0.0]), sphere=True)
+        else:
+            fixed_point(f"foot_{s}", f"thigh_{s}_link", l3 + _l4(p, kq[k]), sphere=True)
+        fixed_point(f"thruster_{s}", "body", lt)
+    out.append("</robot>\n")
+    return "".join(out)
+
+
+def write_urdf(
+    params: Any,
+    path: str | os.PathLike[str],
+    *,
+    knee: str = "joint",
+    knee_angle: ArrayLike | None = None,
+    foot_radius: float = 0.005,
+    name: str = "harpy",
+) -> Path:
+    """Writes the model as URDF (atomically) and returns the path.
+
+    knee: "joint" (default) — a revolute joint ``knee_l``/``knee_r`` about −y whose angle is φ_k,
+    driving a massless crank with the foot at its tip (exact linkage kinematics; lock it for
+    dynamics, a massless joint makes the mass matrix singular); "fixed" — the foot fixed in the
+    thigh at ``knee_angle`` (rad, scalar or (left, right); default 0.4398, the standing knee).
+    foot_radius: radius of the foot sphere (visual/collision), m; the foot point is its centre.
+    """
+    return _atomic_write(path, urdf_string(params, knee=knee, knee_angle=knee_angle, foot_radius=foot_radius, name=name))
+
+
+# ---------------------------------------------------------------------------------------------
+# MJCF
+
+
+def mjcf_contact(params: Any) -> dict[str, float]:
+    """MuJoCo contact parameters that approximate the compliant ground (docs/export.md).
+
+    MuJoCo's contact is a soft constraint, not a spring: its acceleration obeys
+    a + d (b v + k r) = (1 − d) a_free with impedance d ≈ d_max = solimp[1], b = 2/(d_max tc) and
+    k = 1/(d_max² tc² ζ_m²) from solref = (tc, ζ_m). We match the vertical natural frequency and
+    damping ratio of the whole robot standing on both feet, ω_n = √(2 k_gp / m) and
+    ζ = k_gd / √(2 k_gp m): √(d k) = ω_n and d b / (2 ω_n) = ζ give tc = 1/(ζ ω_n) and
+    ζ_m = ζ / √d_max. Friction: μ = μ_s (MuJoCo's friction has no Stribeck curve).
+    """
+    p = _params_dict(params)
+    m = p["m_b"] + 2.0 * (p["m_h"] + p["m_k"])
+    wn = math.sqrt(2.0 * p["k_gp"] / m)
+    zeta = max(p["k_gd"] / math.sqrt(2.0 * p["k_gp"] * m), 1e-3)
+    dmax = 0.95
+    return {"timeconst": 1.0 / (zeta * wn), "dampratio": zeta / math.sqrt(dmax), "dmax": dmax, "friction": p["mu_s"]}
+
+
+def mjcf_string(
+    params: Any,
+    *,
+    knee: str = "servo",
+    knee_angle: ArrayLike | None = None,
+    foot_radius: float = 0.005,
+    floor: bool = True,
+    timestep: float = 0.001,
+    integrator: str = "implicitfast",
+    lower_leg_mass: float = 0.01,
+    knee_armature: float = 0.01,
+    knee_kp: float = 2000.0,
+    knee_kv: float | None = None,
+    name: str = "harpy",
+) -> str:
+    """The MJCF text of the model (see :func:`write_mjcf`)."""
+    if knee not in _KNEE_MODES_MJCF:
+        raise _err("knee", f"one of {_KNEE_MODES_MJCF}", knee)
+    if integrator not in ("Euler", "RK4", "implicit", "implicitfast"):
+        raise _err("integrator", '"Euler", "RK4", "implicit" or "implicitfast"', integrator)
+    p = _params_dict(params)
+    kq = _knee_pair(knee_angle)
+    r_foot = _positive(foot_radius, "foot_radius")
+    dt = _positive(timestep, "timestep")
+    m_low = _positive(lower_leg_mass, "lower_leg_mass")
+    arm = float(knee_armature)
+    if not (math.isfinite(arm) and arm >= 0.0):
+        raise _err("knee_armature", "a finite number >= 0", knee_armature)
+    kp = _positive(knee_kp, "knee_kp")
+    i_knee = arm + m_low * p["l4a"] ** 2
+    kv = 2.0 * math.sqrt(kp * i_knee) if knee_kv is None else _positive(knee_kv, "knee_kv")
+    c = mjcf_contact(params)
+    solref = f'{_num(c["timeconst"])} {_num(c["dampratio"])}'
+    solimp = f'0.9 {_num(c["dmax"])} 0.001 0.5 2'
+    friction = f'{_num(c["friction"])} 0.005 0.0001'
+    standing = _standing_height(params, kq, r_foot)
+    z0 = standing[1] if standing is not None else 1.0
+
+    def inertial(mass: float, pos: NDArray[np.float64], i: NDArray[np.float64], pad: str) -> str:
+        full = _vec([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])
+        return f'{pad}<inertial pos="{_vec(pos)}" mass="{_num(mass)}" fullinertia="{full}"/>\n'
+
+    foot_geom = (
+        f'type="sphere" size="{_num(r_foot)}" contype="1" conaffinity="0" condim="3" '
+        f'friction="{friction}" solref="{solref}" solimp="{solimp}" rgba="0.9 0.3 0.2 1"'
+    )
+    o = [
+        f"<!-- Harpy (harpy-rs {_core.__version__}): the seed paper's lumped model; see docs/export.md.\n"
+        f"     knee={knee!r}. SI units, angles in radians. Thrusters are sites: apply their forces\n"
+        "     with mj_applyFT (harpy_rs.export.mujoco_apply_forces). Contact is MuJoCo's soft\n"
+        "     constraint tuned to the compliant ground's frequency and damping, not the Stribeck law. -->\n",
+        f"<mujoco model={quoteattr(name)}>\n",
+        '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>\n',
+        f'  <option timestep="{_num(dt)}" gravity="0 0 {_num(-p["g"])}" integrator="{integrator}"/>\n',
+        '  <visual><global offwidth="1280" offheight="720"/></visual>\n',
+        "  <worldbody>\n",
+    ]
+    if floor:
+        o.append(
+            f'    <geom name="floor" type="plane" size="0 0 1" contype="0" conaffinity="1" '
+            f'friction="{friction}" solref="{solref}" solimp="{solimp}" rgba="0.8 0.8 0.8 1"/>\n'
+        )
+        o.append('    <light pos="0 0 3" dir="0 0 -1" directional="true"/>\n')
+    o.append(f'    <body name="body" pos="0 0 {_num(z0)}">\n')
+    o.append('      <freejoint name="root"/>\n')
+    o.append(inertial(p["m_b"], np.zeros(3), 0.5 * (p["i_b"] + p["i_b"].T), "      "))
+    o.append('      <geom type="box" size="0.06 0.12 0.08" contype="0" conaffinity="0" group="1" rgba="0.3 0.4 0.8 0.5"/>\n')
+    for k, (s, sign) in enumerate(_SIDES):
+        l1, l2, l3, lt = (_mirror(p[n], sign) for n in ("l1", "l2", "l3", "lt"))
+        i_h, i_k = _mirror_inertia(p["i_h"], sign), _mirror_inertia(p["i_k"], sign)
+        o.append(f'      <site name="thruster_{s}" pos="{_vec(lt)}" size="0.02"/>\n')
+        o.append(f'      <body name="pelvis_{s}_link" pos="{_vec(l1)}">\n')
+        o.append(f'        <joint name="pelvis_{s}" type="hinge" axis="1 0 0"/>\n')
+        o.append(inertial(p["m_h"], l2, i_h, "        "))
+        o.append(f'        <geom type="capsule" fromto="0 0 0 {_vec(l2)}" size="0.012" contype="0" conaffinity="0" group="1"/>\n')
+        o.append(f'        <body name="thigh_{s}_link" pos="{_vec(l2)}">\n')
+        o.append(f'          <joint name="hip_{s}" type="hinge" axis="0 1 0"/>\n')
+        o.append(inertial(p["m_k"], l3, i_k, "          "))
+        o.append(f'          <site name="knee_mass_{s}" pos="{_vec(l3)}" size="0.01"/>\n')
+        o.append(f'          <geom type="capsule" fromto="0 0 0 {_vec(l3)}" size="0.012" contype="0" conaffinity="0" group="1"/>\n')
+        if knee == "servo":
+            centre = l3 + np.array([0.0, 0.0, -p["l4b"]])
+            tip = np.array([-p["l4a"], 0.0, 0.0])
+            o.append(f'          <body name="shank_{s}_link" pos="{_vec(centre)}">\n')
+            o.append(f'            <joint name="knee_{s}" type="hinge" axis="0 -1 0" armature="{_num(arm)}"/>\n')
+            small = 1e-6
+            o.append(f'            <inertial pos="{_vec(tip)}" mass="{_num(m_low)}" diaginertia="{small} {small} {small}"/>\n')
+            o.append(f'            <site name="foot_{s}" pos="{_vec(tip)}" size="0.008"/>\n')
+            o.append(f'            <geom name="foot_{s}" pos="{_vec(tip)}" {foot_geom}/>\n')
+            o.append(f'            <geom type="capsule" fromto="0 0 0 {_vec(tip)}" size="0.008" contype="0" conaffinity="0" group="1"/>\n')
+            o.append("          </body>\n")
+        else:
+            foot = l3 + _l4(p, kq[k])
+            o.append(f'          <site name="foot_{s}" pos="{_vec(foot)}" size="0.008"/>\n')
+            o.append(f'          <geom name="foot_{s}" pos="{_vec(foot)}" {foot_geom}/>\n')
+            o.append(f'          <geom type="capsule" fromto="{_vec(l3)} {_vec(foot)}" size="0.008" contype="0" conaffinity="0" group="1"/>\n')
+        o.append("        </body>\n      </body>\n")
+    o.append("    </body>\n  </worldbody>\n")
+    # Hip motors take u_joint[:4] as ctrl (same order); knee servos take the knee angle targets.
+    o.append("  <actuator>\n")
+    for j in ("pelvis_l", "pelvis_r", "hip_l", "hip_r"):
+        o.append(f'    <motor name="{j}" joint="{j}" gear="1"/>\n')
+    if knee == "servo":
+        for s in ("l", "r"):
+            o.append(f'    <position name="knee_{s}" joint="knee_{s}" kp="{_num(kp)}" kv="{_num(kv)}"/>\n')
+    o.append("  </actuator>\n")
+    if standing is not None:
+        # Keyframe: the balanced standing pose, the foot spheres touching z = 0.
+        joints = []
+        for k in range(2):
+            joints += [0.0, float(standing[0][k])] + ([float(kq[k])] if knee == "servo" else [])
+        qpos = [0.0, 0.0, z0, 1.0, 0.0, 0.0, 0.0] + joints
+        ctrl = [0.0] * 4 + ([float(kq[0]), float(kq[1])] if knee == "servo" else [])
+        o.append(f'  <keyframe>\n    <key name="standing" qpos="{_vec(qpos)}" ctrl="{_vec(ctrl)}"/>\n  </keyframe>\n')
+    o.append("</mujoco>\n")
+    return "".join(o)
+
+
+def write_mjcf(
+    params: Any,
+    path: str | os.PathLike[str],
+    *,
+    knee: str = "servo",
+    knee_angle: ArrayLike | None = None,
+    foot_radius: float = 0.005,
+    floor: bool = True,
+    timestep: float = 0.001,
+    integrator: str = "implicitfast",
+    lower_leg_mass: float = 0.01,
+    knee_armature: float = 0.01,
+    knee_kp: float = 2000.0,
+    knee_kv: float | None = None,
+    name: str = "harpy",
+) -> Path:
+    """Writes the model as MJCF for MuJoCo (atomically, ``angle="radian"``) and returns the path.
+
+    knee: "servo" (default) — a hinge ``knee_l``/``knee_r`` about −y (angle φ_k) carrying a light
+    lower leg (``lower_leg_mass`` kg at the foot, ``knee_armature`` kg·m² on the joint) held by a
+    stiff position servo (``knee_kp`` N·m/rad, ``knee_kv`` N·m·s/rad, default critical damping):
+    MuJoCo has no massless acceleration-driven joint. "fixed" — no knee joint; the foot fixed in
+    the thigh at ``knee_angle`` (rad, scalar or (left, right); default 0.4398): the same mechanics
+    as ours with the knee held, no extra mass.
+    Actuators: motors ``pelvis_l, pelvis_r, hip_l, hip_r`` (ctrl[:4] = u_joint[:4], N·m) and, with
+    the servo knee, position servos ``knee_l, knee_r`` (ctrl = target angle, rad). A keyframe
+    "standing" holds the balanced standing pose. Contact: :func:`mjcf_contact`. foot_radius: the
+    foot sphere's radius, m, centred on the foot point (so the sole is that much lower).
+    """
+    text = mjcf_string(
+        params,
+        knee=knee,
+        knee_angle=knee_angle,
+        foot_radius=foot_radius,
+        floor=floor,
+        timestep=timestep,
+        integrator=integrator,
+        lower_leg_mass=lower_leg_mass,
+        knee_armature=knee_armature,
+        knee_kp=knee_kp,
+        knee_kv=knee_kv,
+        name=name,
+    )
+    return _atomic_write(path, text)
+
+
+# ---------------------------------------------------------------------------------------------
+# rotations
+
+
+def rotation_to_quaternion(r: ArrayLike) -> NDArray[np.float64]:
+    """Unit quaternion(s) [w, x, y, z] (w >= 0) of rotation matrices (…, 3, 3) (Shepperd's
+    method: the largest of 1 + trace and 1 + 2 r_ii picks the stable formula)."""
+    m = np.asarray(r, dtype=float)
+    if m.shape[-2:] != (3, 3):
+        raise _err("R", "shape (3, 3) or (N, 3, 3)", m.shape)
+    lead = m.shape[:-2]
+    m = m.reshape(-1, 3, 3)
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    cand = np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
+    pick = np.argmax(cand, axis=1)
+    q = np.empty((m.shape[0], 4))
+    for k in range(4):
+        sel = pick == k
+        if not np.any(sel):
+            continue
+        a = m[sel]
+        if k == 0:
+            s = 2.0 * np.sqrt(1.0 + tr[sel])
+            q[sel] = np.stack([0.25 * s, (a[:, 2, 1] - a[:, 1, 2]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s, (a[:, 1, 0] - a[:, 0, 1]) / s], axis=1)
+        else:
+            i = k - 1
+            j, l = (i + 1) % 3, (i + 2) % 3
+            s = 2.0 * np.sqrt(1.0 + a[:, i, i] - a[:, j, j] - a[:, l, l])
+            v = np.empty((a.shape[0], 4))
+            v[:, 0] = (a[:, l, j] - a[:, j, l]) / s
+            v[:, 1 + i] = 0.25 * s
+            v[:, 1 + j] = (a[:, j, i] + a[:, i, j]) / s
+            v[:, 1 + l] = (a[:, l, i] + a[:, i, l]) / s
+            q[sel] = v
+    q *= np.where(q[:, :1] < 0.0, -1.0, 1.0)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return q.reshape(lead + (4,))
+
+
+def quaternion_to_rotation(q: ArrayLike) -> NDArray[np.float64]:
+    """Rotation matrices (…, 3, 3) of quaternions [w, x, y, z] (normalised first)."""
+    a = np.asarray(q, dtype=float)
+    if a.shape[-1:] != (4,):
+        raise _err("quaternion", "shape (4,) or (N, 4)", a.shape)
+    n = np.linalg.norm(a, axis=-1, keepdims=True)
+    if np.any(n == 0.0) or not np.all(np.isfinite(a)):
+        raise _err("quaternion", "finite, non-zero quaternions", a)
+    w, x, y, z = np.moveaxis(a / n, -1, 0)
+    r = np.stack(
+        [
+            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+        ],
+        axis=-1,
+    )
+    return r.reshape(a.shape[:-1] + (3, 3))
+
+
+# ---------------------------------------------------------------------------------------------
+# state converters
+
+_I_R, _I_P, _I_G, _I_H, _I_K = (slice_of(n) for n in ("R_B", "p_B", "gamma_h", "phi_h", "phi_k"))
+_I_W, _I_V, _I_GD, _I_HD, _I_KD = (slice_of(n) for n in ("omega_B", "v_B", "gamma_h_dot", "phi_h_dot", "phi_k_dot"))
+
+
+def _states(x: ArrayLike) -> tuple[NDArray[np.float64], bool]:
+    a = np.asarray(x, dtype=float)
+    if a.ndim not in (1, 2) or a.shape[-1] != SIZE:
+        raise _err("x", f"shape ({SIZE},) or (N, {SIZE})", a.shape)
+    return a.reshape(-1, SIZE), a.ndim == 1
+
+
+def _joint_block(pos: NDArray[np.float64], gamma: slice, phi: slice, knee: slice | None) -> NDArray[np.float64]:
+    """[γ_L, φ_hL, (φ_kL), γ_R, φ_hR, (φ_kR)] from the state's grouped-by-kind layout."""
+    cols = []
+    for s in range(2):
+        cols += [pos[:, gamma][:, s], pos[:, phi][:, s]]
+        if knee is not None:
+            cols.append(pos[:, knee][:, s])
+    return np.stack(cols, axis=1)
+
+
+def _split_joints(j: NDArray[np.float64], knee: bool) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
+    k = 3 if knee else 2
+    g = j[:, [0, k]]
+    h = j[:, [1, k + 1]]
+    kk = j[:, [2, 5]] if knee else None
+    return g, h, kk
+
+
+def _rows(a: ArrayLike, field: str, sizes: Sequence[int]) -> tuple[NDArray[np.float64], bool]:
+    v = np.asarray(a, dtype=float)
+    if v.ndim not in (1, 2) or v.shape[-1] not in sizes:
+        raise _err(field, f"shape (n,) or (N, n) with n in {tuple(sizes)}", v.shape)
+    return v.reshape(-1, v.shape[-1]), v.ndim == 1
+
+
+def _knee_fill(knee_value: ArrayLike | None, n: int, field: str, default: float | None) -> NDArray[np.float64]:
+    if knee_value is None:
+        if default is None:
+            raise _err(field, "the knee angles (left, right) for a model without knee joints", None)
+        return np.full((n, 2), default)
+    a = np.asarray(knee_value, dtype=float)
+    if a.shape in ((), (2,)):
+        return np.broadcast_to(a, (n, 2)).astype(float)
+    if a.shape == (n, 2):
+        return a
+    raise _err(field, f"a scalar, (2,) or ({n}, 2)", a.shape)
+
+
+def to_mujoco(x: ArrayLike, knee: bool = True) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(qpos, qvel) of the exported MJCF from our state(s).
+
+    qpos = [p_B, qw, qx, qy, qz, joints], qvel = [ṗ_B (world), ω_B^B (body), joint rates] with the
+    joints in :data:`JOINTS` order (:data:`JOINTS_NO_KNEE` with ``knee=False``, for ``knee="fixed"``).
+    """
+    xs, single = _states(x)
+    quat = rotation_to_quaternion(xs[:, _I_R].reshape(-1, 3, 3))
+    kn = _I_K if knee else None
+    knd = _I_KD if knee else None
+    qpos = np.concatenate([xs[:, _I_P], quat, _joint_block(xs, _I_G, _I_H, kn)], axis=1)
+    qvel = np.concatenate([xs[:, _I_V], xs[:, _I_W], _joint_block(xs, _I_GD, _I_HD, knd)], axis=1)
+    return (qpos[0], qvel[0]) if single else (qpos, qvel)
+
+
+def _assemble(r: NDArray[np.float64], p: NDArray[np.float64], w: NDArray[np.float64], pd: NDArray[np.float64],
+              jq: NDArray[np.float64], jv: NDArray[np.float64], knee: bool,
+              knee_angle: ArrayLike | None, knee_rate: ArrayLike | None) -> NDArray[np.float64]:
+    n = r.shape[0]
+    x = np.zeros((n, SIZE))
+    x[:, _I_R] = r.reshape(n, 9)
+    x[:, _I_P] = p
+    g, h, k = _split_joints(jq, knee)
+    gd, hd, kd = _split_joints(jv, knee)
+    x[:, _I_G], x[:, _I_H] = g, h
+    x[:, _I_W], x[:, _I_V] = w, pd
+    x[:, _I_GD], x[:, _I_HD] = gd, hd
+    if knee:
+        assert k is not None and kd is not None
+        x[:, _I_K], x[:, _I_KD] = k, kd
+    else:
+        x[:, _I_K] = _knee_fill(knee_angle, n, "knee_angle", None)
+        x[:, _I_KD] = _knee_fill(knee_rate, n, "knee_rate", 0.0)
+    return x
+
+
+def _check_pair(q: ArrayLike, v: ArrayLike, names: tuple[str, str]) -> tuple[NDArray[np.float64], NDArray[np.float64], bool, bool]:
+    qa, single = _rows(q, names[0], (13, 11))
+    va, single_v = _rows(v, names[1], (12, 10))
+    knee = qa.shape[1] == 13
+    if single != single_v or qa.shape[0] != va.shape[0] or va.shape[1] != (12 if knee else 10):
+        raise _err(f"{names[0]}, {names[1]}", "matching shapes ((13,), (12,)) or ((11,), (10,)), or stacks of them", (np.shape(q), np.shape(v)))
+    return qa, va, knee, single
+
+
+def from_mujoco(qpos: ArrayLike, qvel: ArrayLike, knee_angle: ArrayLike | None = None, knee_rate: ArrayLike | None = None) -> NDArray[np.float64]:
+    """Our state(s) from MuJoCo (qpos, qvel) of the exported model. Without knee joints
+    (qpos of 11, ``knee="fixed"``) the knee angles come from ``knee_angle`` (scalar, (2,) or
+    (N, 2)) and the rates from ``knee_rate`` (default 0)."""
+    qa, va, knee, single = _check_pair(qpos, qvel, ("qpos", "qvel"))
+    r = quaternion_to_rotation(qa[:, 3:7])
+    x = _assemble(r, qa[:, 0:3], va[:, 3:6], va[:, 0:3], qa[:, 7:], va[:, 6:], knee, knee_angle, knee_rate)
+    return x[0] if single else x
+
+
+def to_pinocchio(x: ArrayLike, knee: bool = True) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(q, v) of the exported URDF loaded with a free-flyer root (pinocchio.JointModelFreeFlyer).
+
+    q = [p_B, qx, qy, qz, qw, joints], v = [R_Bᵀ ṗ_B, ω_B^B, joint rates] (both body-frame
+    velocities of the base frame, whose origin is p_B), joints in :data:`JOINTS` order
+    (:data:`JOINTS_NO_KNEE` with ``knee=False``, for the knee-locked model).
+    """
+    xs, single = _states(x)
+    r = xs[:, _I_R].reshape(-1, 3, 3)
+    wxyz = rotation_to_quaternion(r)
+    xyzw = np.concatenate([wxyz[:, 1:], wxyz[:, :1]], axis=1)
+    v_lin = np.einsum("nji,nj->ni", r, xs[:, _I_V])
+    kn = _I_K if knee else None
+    knd = _I_KD if knee else None
+    q = np.concatenate([xs[:, _I_P], xyzw, _joint_block(xs, _I_G, _I_H, kn)], axis=1)
+    v = np.concatenate([v_lin, xs[:, _I_W], _joint_block(xs, _I_GD, _I_HD, knd)], axis=1)
+    return (q[0], v[0]) if single else (q, v)
+
+
+def from_pinocchio(q: ArrayLike, v: ArrayLike, knee_angle: ArrayLike | None = None, knee_rate: ArrayLike | None = None) -> NDArray[np.float64]:
+    """Our state(s) from Pinocchio (q, v) of the exported URDF with a free-flyer root. Without
+    knee joints (q of 11) the knees come from ``knee_angle`` / ``knee_rate`` (default 0)."""
+    qa, va, knee, single = _check_pair(q, v, ("q", "v"))
+    xyzw = qa[:, 3:7]
+    r = quaternion_to_rotation(np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1))
+    pd = np.einsum("nij,nj->ni", r, va[:, 0:3])
+    x = _assemble(r, qa[:, 0:3], va[:, 3:6], pd, qa[:, 7:], va[:, 6:], knee, knee_angle, knee_rate)
+    return x[0] if single else x
+
+
+# ---------------------------------------------------------------------------------------------
+# acceleration converters
+
+
+def _accels(a: ArrayLike, n: int) -> NDArray[np.float64]:
+    v = np.asarray(a, dtype=float)
+    if v.shape[-1:] != (12,) or v.reshape(-1, 12).shape[0] != n:
+        raise _err("a", f"shape (12,) or ({n}, 12) matching x", v.shape)
+    return v.reshape(-1, 12)
+
+
+def _accel_joints(a: NDArray[np.float64], knee: bool) -> NDArray[np.float64]:
+    cols = []
+    for s in range(2):
+        cols += [a[:, 6 + s], a[:, 8 + s]] + ([a[:, 10 + s]] if knee else [])
+    return np.stack(cols, axis=1)
+
+
+def _accel_assemble(dw: NDArray[np.float64], pdd: NDArray[np.float64], j: NDArray[np.float64], knee: bool,
+                    knee_accel: ArrayLike | None) -> NDArray[np.float64]:
+    n = dw.shape[0]
+    a = np.zeros((n, 12))
+    a[:, 0:3], a[:, 3:6] = dw, pdd
+    g, h, k = _split_joints(j, knee)
+    a[:, 6:8], a[:, 8:10] = g, h
+    a[:, 10:12] = k if k is not None else _knee_fill(knee_accel, n, "knee_accel", 0.0)
+    return a
+
+
+def accel_to_mujoco(x: ArrayLike, a: ArrayLike, knee: bool = True) -> NDArray[np.float64]:
+    """MuJoCo qacc from our accelerations a (12) at x: [p̈_B, ω̇_B^B, joint accelerations]
+    (MuJoCo's free-joint qacc is the time derivative of its qvel: classical p̈_B in world)."""
+    xs, single = _states(x)
+    aa = _accels(a, xs.shape[0])
+    qacc = np.concatenate([aa[:, 3:6], aa[:, 0:3], _accel_joints(aa, knee)], axis=1)
+    return qacc[0] if single else qacc
+
+
+def accel_from_mujoco(qpos: ArrayLike, qvel: ArrayLike, qacc: ArrayLike, knee_accel: ArrayLike | None = None) -> NDArray[np.float64]:
+    """Our accelerations a (12) from MuJoCo qacc (knees from ``knee_accel``, default 0, for
+    models without knee joints)."""
+    qa, va, knee, single = _check_pair(qpos, qvel, ("qpos", "qvel"))
+    acc, _ = _rows(qacc, "qacc", (va.shape[1],))
+    a = _accel_assemble(acc[:, 3:6], acc[:, 0:3], acc[:, 6:], knee, knee_accel)
+    return a[0] if single else a
+
+
+def accel_to_pinocchio(x: ArrayLike, a: ArrayLike, knee: bool = True) -> NDArray[np.float64]:
+    """Pinocchio v̇ (the time derivative of its body-frame v) from our a at x:
+    v̇_lin = R_Bᵀ p̈_B − ω_B × (R_Bᵀ ṗ_B) (Pinocchio's spatial, not classical, acceleration)."""
+    xs, single = _states(x)
+    aa = _accels(a, xs.shape[0])
+    r = xs[:, _I_R].reshape(-1, 3, 3)
+    w = xs[:, _I_W]
+    v_lin = np.einsum("nji,nj->ni", r, xs[:, _I_V])
+    lin = np.einsum("nji,nj->ni", r, aa[:, 3:6]) - np.cross(w, v_lin)
+    vdot = np.concatenate([lin, aa[:, 0:3], _accel_joints(aa, knee)], axis=1)
+    return vdot[0] if single else vdot
+
+
+def accel_from_pinocchio(q: ArrayLike, v: ArrayLike, vdot: ArrayLike, knee_accel: ArrayLike | None = None) -> NDArray[np.float64]:
+    """Our accelerations a (12) from Pinocchio (q, v, v̇): p̈_B = R_B (v̇_lin + ω × v_lin)."""
+    qa, va, knee, single = _check_pair(q, v, ("q", "v"))
+    acc, _ = _rows(vdot, "vdot", (va.shape[1],))
+    xyzw = qa[:, 3:7]
+    r = quaternion_to_rotation(np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1))
+    w = va[:, 3:6]
+    pdd = np.einsum("nij,nj->ni", r, acc[:, 0:3] + np.cross(w, va[:, 0:3]))
+    a = _accel_assemble(acc[:, 3:6], pdd, acc[:, 6:], knee, knee_accel)
+    return a[0] if single else a
+
+
+# ---------------------------------------------------------------------------------------------
+# external forces in the other tools
+
+
+def _forces6(u: ArrayLike | None, field: str) -> NDArray[np.float64]:
+    if u is None:
+        return np.zeros(6)
+    a = np.asarray(u, dtype=float)
+    if a.shape != (6,) or not np.all(np.isfinite(a)):
+        raise _err(field, "6 finite numbers [f_L (3), f_R (3)], inertial N", a.shape)
+    return a
+
+
+def mujoco_apply_forces(model: Any, data: Any, u_thrust: ArrayLike | None = None, u_ground: ArrayLike | None = None) -> None:
+    """Adds our thruster forces (at sites ``thruster_l/r``) and, optionally, given foot forces
+    (at sites ``foot_l/r``) to ``data.qfrc_applied`` through ``mujoco.mj_applyFT``, at the
+    configuration ``data.qpos`` (it runs ``mj_kinematics`` and ``mj_comPos``, which the Jacobians
+    need). Clear ``qfrc_applied`` first if it holds last step's forces."""
+    import mujoco
+
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+
+    for u, prefix in ((_forces6(u_thrust, "u_thrust"), "thruster"), (_forces6(u_ground, "u_ground"), "foot")):
+        for k, s in enumerate(("l", "r")):
+            f = u[3 * k : 3 * k + 3]
+            if not np.any(f):
+                continue
+            site = model.site(f"{prefix}_{s}")
+            mujoco.mj_applyFT(model, data, f.copy(), np.zeros(3), data.site_xpos[site.id].copy(), int(site.bodyid[0]), data.qfrc_applied)
+
+
+def pinocchio_external_forces(model: Any, data: Any, u_thrust: ArrayLike | None = None, u_ground: ArrayLike | None = None) -> Any:
+    """A ``pinocchio.StdVec_Force`` (one spatial force per joint, in the joint's local frame)
+    carrying our thruster forces at frames ``thruster_l/r`` and foot forces at ``foot_l/r``
+    (inertial 3-vectors), at the configuration of the last ``pinocchio.framesForwardKinematics``."""
+    import pinocchio as pin
+
+    fext = pin.StdVec_Force()
+    for _ in range(model.njoints):
+        fext.append(pin.Force.Zero())
+    for u, prefix in ((_forces6(u_thrust, "u_thrust"), "thruster"), (_forces6(u_ground, "u_ground"), "foot")):
+        for k, s in enumerate(("l", "r")):
+            f = u[3 * k : 3 * k + 3]
+            if not np.any(f):
+                continue
+            fid = model.getFrameId(f"{prefix}_{s}")
+            jid = model.frames[fid].parentJoint
+            o_mi = data.oMi[jid]
+            r_i = o_mi.rotation
+            lever = data.oMf[fid].translation - o_mi.translation
+            fext[jid] = fext[jid] + pin.Force(r_i.T @ f, r_i.T @ np.cross(lever, f))
+    return fext
