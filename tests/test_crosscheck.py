@@ -21,8 +21,17 @@ import pytest
 import harpy_rs as hr
 from harpy_rs import export as ex
 
-pin = pytest.importorskip("pinocchio")
-mujoco = pytest.importorskip("mujoco")
+try:
+    import pinocchio as pin
+except ImportError:  # pragma: no cover - optional extra
+    pin = None
+try:
+    import mujoco
+except ImportError:  # pragma: no cover - optional extra
+    mujoco = None
+
+needs_pin = pytest.mark.skipif(pin is None, reason="needs Pinocchio: pip install 'harpy-rs[crosscheck]'")
+needs_mujoco = pytest.mark.skipif(mujoco is None, reason="needs MuJoCo: pip install 'harpy-rs[crosscheck]'")
 
 #: Forward dynamics, M and h must agree to this relative error (issue 6: <= 1e-9).
 REL_TOL = 1e-9
@@ -89,11 +98,13 @@ PARAM_SETS = {
 def case(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> dict:
     params = PARAM_SETS[request.param]()
     d = tmp_path_factory.mktemp(f"export_{request.param}")
-    urdf = d / "harpy.urdf"
-    params.to_urdf(urdf)
-    full = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
-    # URDF carries no gravity; Pinocchio's default is 9.81 (the lab preset has 9.8).
-    full.gravity.linear = np.array([0.0, 0.0, -params.g])
+    full = None
+    if pin is not None:
+        urdf = d / "harpy.urdf"
+        params.to_urdf(urdf)
+        full = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+        # URDF carries no gravity; Pinocchio's default is 9.81 (the lab preset has 9.8).
+        full.gravity.linear = np.array([0.0, 0.0, -params.g])
     return {"name": request.param, "params": params, "model": hr.HarpyModel(params), "pin": full, "dir": d}
 
 
@@ -120,6 +131,7 @@ def velocity_map(x: np.ndarray) -> np.ndarray:
 # Pinocchio
 
 
+@needs_pin
 def test_pinocchio_joint_order_matches_converters(case: dict) -> None:
     full = case["pin"]
     assert full.nq == 13 and full.nv == 12
@@ -131,6 +143,7 @@ def test_pinocchio_joint_order_matches_converters(case: dict) -> None:
     assert red.nq == 11 and red.nv == 10
 
 
+@needs_pin
 def test_pinocchio_mass_and_com_match(case: dict) -> None:
     """Total mass and whole-robot CoM of the exported tree equal ours at random poses."""
     full, m = case["pin"], case["model"]
@@ -144,6 +157,7 @@ def test_pinocchio_mass_and_com_match(case: dict) -> None:
         np.testing.assert_allclose(com, m.com(x)[0], rtol=0, atol=1e-14)
 
 
+@needs_pin
 def test_pinocchio_kinematics_and_jacobians(case: dict) -> None:
     """Frames of the full model (knee joint and crank) sit at our points, and their world
     Jacobians equal ours after the velocity change (knee column included)."""
@@ -174,6 +188,7 @@ def test_pinocchio_kinematics_and_jacobians(case: dict) -> None:
             assert rel_err(jac[name], j_pin @ t) <= 1e-13
 
 
+@needs_pin
 def test_pinocchio_forward_dynamics_agrees(case: dict) -> None:
     """ABA of the knee-locked model equals HarpyModel.accelerations on random states, joint
     torques, thruster forces and foot forces (relative error <= 1e-9)."""
@@ -207,6 +222,7 @@ def test_pinocchio_forward_dynamics_agrees(case: dict) -> None:
     assert worst <= REL_TOL, worst
 
 
+@needs_pin
 def test_pinocchio_stacked_accelerations_agree(case: dict) -> None:
     """The stacked call m.accelerations(X, U...) gives the same as Pinocchio per state."""
     full, m = case["pin"], case["model"]
@@ -227,6 +243,7 @@ def test_pinocchio_stacked_accelerations_agree(case: dict) -> None:
         assert rel_err(a[i], ex.accel_from_pinocchio(q, v, vdot, knee_accel=uj[i, 4:])) <= REL_TOL
 
 
+@needs_pin
 def test_pinocchio_mass_matrix_and_bias_agree(case: dict) -> None:
     """M = Tᵀ M_pin T and h = Tᵀ (h_pin + M_pin c), c = [−ω × v_lin, 0] (Pinocchio's spatial
     acceleration), knee rows blockdiag(…, I₂) with h = 0."""
@@ -254,6 +271,7 @@ def test_pinocchio_mass_matrix_and_bias_agree(case: dict) -> None:
     assert worst_h <= REL_TOL, worst_h
 
 
+@needs_pin
 def test_pinocchio_gravity_alone(case: dict) -> None:
     """At rest h is the gravity load: compare with pin.computeGeneralizedGravity."""
     full, m = case["pin"], case["model"]
@@ -278,6 +296,7 @@ def _mj(path: Path):
     return model, mujoco.MjData(model)
 
 
+@needs_mujoco
 def test_mujoco_joint_order_and_kinematics(case: dict) -> None:
     """Servo-knee MJCF: joint order as the converters assume; sites at our points."""
     path = case["dir"] / "servo.xml"
@@ -299,6 +318,7 @@ def test_mujoco_joint_order_and_kinematics(case: dict) -> None:
         np.testing.assert_allclose(data.xmat[model.body("body").id].reshape(3, 3), hr.state.unpack(x)["R_B"], atol=1e-15)
 
 
+@needs_mujoco
 def test_mujoco_forward_dynamics_agrees(case: dict) -> None:
     """Fixed-knee MJCF at each state's knee angles, no floor: qacc from mj_forward with the
     hip torques as ctrl and the thruster/foot forces through mj_applyFT equals ours."""
@@ -346,6 +366,7 @@ def _drop_start(params: hr.Params, rng: np.random.Generator) -> np.ndarray:
 DROP_TOL = 1e-9
 
 
+@needs_mujoco
 def test_mujoco_passive_drop_flight_agrees(case: dict) -> None:
     params, m = case["params"], case["model"]
     rng = np.random.default_rng(10)
