@@ -211,6 +211,7 @@ def test_writes_are_atomic_and_replace(tmp_path: Path, monkeypatch: pytest.Monke
     text = path.read_text()
     assert text.startswith("<?xml") and text.endswith("</robot>\n")
     assert sorted(f.name for f in tmp_path.iterdir()) == ["h.urdf"]
+    assert path.stat().st_mode & 0o777 == 0o644  # not mkstemp's private 0600
 
     def broken_replace(src: str, dst: str) -> None:
         raise OSError("disk full")
@@ -228,6 +229,7 @@ def test_writes_are_atomic_and_replace(tmp_path: Path, monkeypatch: pytest.Monke
 def test_write_returns_the_path_and_accepts_pathlike(tmp_path: Path) -> None:
     out = ex.write_urdf(hr.Params.default(), tmp_path / "a.urdf")
     assert out == tmp_path / "a.urdf" and out.is_file()
+    assert out.stat().st_mode & 0o777 == 0o644
     cwd = os.getcwd()
     try:
         os.chdir(tmp_path)

@@ -160,6 +160,12 @@ def _atomic_write(path: str | os.PathLike[str], text: str) -> Path:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
+        # mkstemp creates the file private (0600); give it the mode a plain open() would.
+        try:
+            mode = os.stat(target).st_mode & 0o777
+        except FileNotFoundError:
+            mode = 0o644
+        os.chmod(tmp, mode)
         os.replace(tmp, target)
     except BaseException:
         try:
@@ -363,7 +369,6 @@ def mjcf_string(
         f"<mujoco model={quoteattr(name)}>\n",
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>\n',
         f'  <option timestep="{_num(dt)}" gravity="0 0 {_num(-p["g"])}" integrator="{integrator}"/>\n',
-        '  <visual><global offwidth="1280" offheight="720"/></visual>\n',
         "  <worldbody>\n",
     ]
     if floor:
