@@ -452,7 +452,7 @@ def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], dt: flo
         "Flight states, joint torques as the only inputs. Agreement on the timed states: ours vs `pin.aba` "
         f"max relative error {fd['err_aba']:.1e}; Pinocchio's CRBA+Cholesky vs its ABA {fd['err_chol']:.1e}.",
         "",
-        "| implementation | µs per state | relative to `pin.aba` |",
+        "| implementation | µs per state | time ÷ `pin.aba` |",
         "|---|---:|---:|",
         f"| ours, one state per Python call `m.accelerations(x, u)` | {us(tf.med('ours_call'))} | {tf.med('ours_call') / aba:.2f} |",
         f"| ours, stacked call `m.accelerations(X, U)` (N = {fd['n_stack']}), per state | {us(tf.med('ours_stack'))} | {tf.med('ours_stack') / aba:.3f} |",
@@ -469,7 +469,7 @@ def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], dt: flo
         f"{stp['dev']['semi_implicit']:.1e} (ours `semi_implicit`) and {stp['dev']['implicitfast']:.1e} "
         "(MuJoCo implicitfast) of that RK4 solution (p_B, m; joint angles, rad).",
         "",
-        "| implementation | µs per step | relative to `mj_step` implicitfast |",
+        "| implementation | µs per step | time ÷ `mj_step` implicitfast |",
         "|---|---:|---:|",
     ]
     base = ts.med("mj_implicitfast")
@@ -493,7 +493,7 @@ def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], dt: flo
         f"Standing heights differ by {std['dz'] * 1e3:.2f} mm: ours sinks m g/2k_gp = "
         "3.0 mm into the compliant ground, MuJoCo's constraint much less.",
         "",
-        "| implementation | µs per step | simulated s per wall s | relative speed | accuracy vs own reference, µm |",
+        "| implementation | µs per step | simulated s per wall s | speed × MuJoCo implicitfast | accuracy vs own reference, µm |",
         "|---|---:|---:|---:|---:|",
     ]
     base = tt.med("mj_implicitfast")
