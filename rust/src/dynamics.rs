@@ -146,6 +146,47 @@ impl MassFactor {
         Some(MassFactor { l, inv_diag })
     }
 
+    /// M̃⁻¹ [b₁ … b_K] for K right-hand sides at once (the inner loops run across them).
+    pub fn solve_many<const K: usize>(&self, b: &[[f64; 10]; K]) -> [[f64; 10]; K] {
+        let l = &self.l;
+        // y[i] holds row i of all K columns.
+        let mut y = [[0.0; K]; 10];
+        for i in 0..10 {
+            let mut sum = [0.0; K];
+            for c in 0..K {
+                sum[c] = b[c][i];
+            }
+            for k in 0..i {
+                let lik = l[i][k];
+                for c in 0..K {
+                    sum[c] -= lik * y[k][c];
+                }
+            }
+            for c in 0..K {
+                y[i][c] = sum[c] * self.inv_diag[i];
+            }
+        }
+        for i in (0..10).rev() {
+            let mut sum = y[i];
+            for k in (i + 1)..10 {
+                let lki = l[k][i];
+                for c in 0..K {
+                    sum[c] -= lki * y[k][c];
+                }
+            }
+            for c in 0..K {
+                y[i][c] = sum[c] * self.inv_diag[i];
+            }
+        }
+        let mut out = [[0.0; 10]; K];
+        for i in 0..10 {
+            for c in 0..K {
+                out[c][i] = y[i][c];
+            }
+        }
+        out
+    }
+
     /// M̃⁻¹ b.
     pub fn solve(&self, b: &Vec10) -> Vec10 {
         let l = &self.l;

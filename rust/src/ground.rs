@@ -126,32 +126,35 @@ pub fn implicit_contact(
     loop {
         iters += 1;
         // Rows: a_i u_i + b_i λ_i = c_i with u = u_free + h G λ.
-        let mut sys = ContactMat::identity();
-        let mut rhs = ContactVec::zeros();
+        let mut sys = [[0.0; MAX_ROWS]; MAX_ROWS];
+        let mut rhs = [0.0; MAX_ROWS];
         for i in 0..n {
             let foot = &feet[i / 3];
             let ln = lam[3 * (i / 3)].max(0.0);
             let mu = if i % 3 == 0 { 0.0 } else { foot.mu[i % 3 - 1] };
-            let (a, b, c) = match pieces[i] {
-                Piece::Compress => (p.k_gd, 1.0, foot.spring),
-                Piece::Rebound => (0.0, 1.0, foot.spring),
+            // Sliding rows are linear in the normal force too (λ_t ± μ λ_n + μ_v u = 0), so it
+            // enters as an unknown; a sticking row uses the last iterate's λ_n, to which it is
+            // insensitive (its slip is below ε whatever λ_n).
+            let (a, b, c, coupling) = match pieces[i] {
+                Piece::Compress => (p.k_gd, 1.0, foot.spring, 0.0),
+                Piece::Rebound => (0.0, 1.0, foot.spring, 0.0),
                 // Frictionless exact-sign row: no stick constraint, only the viscous term.
-                Piece::Stick if eps == 0.0 && mu * ln <= 0.0 => (p.mu_v, 1.0, 0.0),
-                Piece::Stick => (mu * ln + p.mu_v * eps, eps, 0.0),
-                Piece::SlidePos => (p.mu_v, 1.0, -mu * ln),
-                Piece::SlideNeg => (p.mu_v, 1.0, mu * ln),
+                Piece::Stick if eps == 0.0 && mu * ln <= 0.0 => (p.mu_v, 1.0, 0.0, 0.0),
+                Piece::Stick => (mu * ln + p.mu_v * eps, eps, 0.0, 0.0),
+                Piece::SlidePos => (p.mu_v, 1.0, 0.0, mu),
+                Piece::SlideNeg => (p.mu_v, 1.0, 0.0, -mu),
             };
             for j in 0..n {
-                sys[(i, j)] = a * h * g[(i, j)];
+                sys[i][j] = a * h * g[(i, j)];
             }
-            sys[(i, i)] += b;
+            sys[i][i] += b;
+            sys[i][3 * (i / 3)] += coupling;
             rhs[i] = c - a * u_free[i];
         }
-        // Rows of absent feet stay identity with zero right-hand side: a fixed 6×6 solve
-        // without allocation.
-        let Some(new_lam) = sys.lu().solve(&rhs) else {
+        if !solve_small(&mut sys, &mut rhs, n) {
             return (lam, MAX_ITER + 1);
-        };
+        }
+        let new_lam = ContactVec::from(rhs);
         let u = u_free + g * new_lam * h;
         // Re-select each row's piece from the new solution.
         let mut changed = false;
@@ -179,8 +182,9 @@ pub fn implicit_contact(
                 changed = true;
             }
         }
-        // The friction rows use the normal force of the last iterate: stop once it settles.
-        let normal_moved = (0..feet.len()).any(|k| (new_lam[3 * k] - lam[3 * k]).abs() > 1e-10 * (1.0 + lam[3 * k].abs()));
+        // Sticking rows used the last iterate's normal force; their slip depends on it only
+        // through ε/(μ λ_n) ≪ h G, so a relative change below 1e-6 leaves them converged.
+        let normal_moved = (0..n).any(|i| pieces[i] == Piece::Stick && (new_lam[3 * (i / 3)] - lam[3 * (i / 3)]).abs() > 1e-6 * (1.0 + lam[3 * (i / 3)].abs()));
         lam = new_lam;
         if !changed && !normal_moved {
             return (lam, iters);
@@ -189,6 +193,37 @@ pub fn implicit_contact(
             return (lam, MAX_ITER + 1);
         }
     }
+}
+
+/// Solves the leading n×n block of `a` x = b in place (b becomes x), Gaussian elimination with
+/// partial pivoting; false if singular. n ≤ 6: sized for the contact rows, no allocation.
+fn solve_small(a: &mut [[f64; MAX_ROWS]; MAX_ROWS], b: &mut [f64; MAX_ROWS], n: usize) -> bool {
+    for col in 0..n {
+        let piv = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs())).unwrap_or(col);
+        if !(a[piv][col].abs() > 1e-300) {
+            return false;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        let inv = 1.0 / a[col][col];
+        for row in (col + 1)..n {
+            let f = a[row][col] * inv;
+            if f != 0.0 {
+                for k in col..n {
+                    a[row][k] -= f * a[col][k];
+                }
+                b[row] -= f * b[col];
+            }
+        }
+    }
+    for row in (0..n).rev() {
+        let mut sum = b[row];
+        for k in (row + 1)..n {
+            sum -= a[row][k] * b[k];
+        }
+        b[row] = sum / a[row][row];
+    }
+    true
 }
 
 #[cfg(test)]

@@ -143,12 +143,16 @@ fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -
 fn delassus(chol: &MassFactor, rows: &ContactRows) -> ([Vec10; MAX_ROWS], ContactMat) {
     let n = 3 * rows.n_feet;
     let mut minv_at = [Vec10::zeros(); MAX_ROWS];
+    // Three right-hand sides per foot, solved together.
+    for k in 0..rows.n_feet {
+        let cols = chol.solve_many(&[rows.a[3 * k], rows.a[3 * k + 1], rows.a[3 * k + 2]]);
+        for j in 0..3 {
+            minv_at[3 * k + j] = Vec10::from(cols[j]);
+        }
+    }
     let mut g = ContactMat::zeros();
     for i in 0..n {
-        minv_at[i] = chol.solve(&Vec10::from_column_slice(&rows.a[i]));
-    }
-    for i in 0..n {
-        let ai = Vec10::from_column_slice(&rows.a[i]);
+        let ai = Vec10::from(rows.a[i]);
         for j in i..n {
             let v = ai.dot(&minv_at[j]);
             g[(i, j)] = v;

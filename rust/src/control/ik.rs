@@ -26,6 +26,10 @@ pub fn foot_and_jacobian(geo: &Geometry, side: usize, q: &[f64; 3]) -> (Vector3<
     (r_f, j)
 }
 
+/// Foot-position tolerance of the solver, m: 0.1 µm, far below what the joint PD tracks, and
+/// reached in one or two Newton steps from the last tick's solution.
+pub const TOL: f64 = 1e-7;
+
 #[derive(Debug, Clone, Copy)]
 pub struct IkSolution {
     pub q: [f64; 3],
@@ -38,8 +42,6 @@ pub struct IkSolution {
 /// Solves for the joint angles that reach `target`; unreachable targets give the closest
 /// reachable point (damped least squares), with the residual reported.
 pub fn solve(geo: &Geometry, side: usize, target: &Vector3<f64>, q0: &[f64; 3]) -> IkSolution {
-    // 0.1 µm: far below what the joint PD tracks; two Newton steps from the last tick.
-    const TOL: f64 = 1e-7;
     const DAMPING: f64 = 1e-6;
     let mut q = *q0;
     q[2] = q[2].clamp(KNEE_MIN, KNEE_MAX);
@@ -86,7 +88,7 @@ mod tests {
                 for q in [[0.05, -0.5, 0.4], [-0.1, 0.3, 0.9], [0.2, -0.9, 0.2]] {
                     let (target, _) = foot_and_jacobian(&geo, side, &q);
                     let sol = solve(&geo, side, &target, &[0.0, -0.4, 0.6]);
-                    assert!(sol.residual < 1e-8, "residual {} for {q:?}", sol.residual);
+                    assert!(sol.residual < TOL, "residual {} for {q:?}", sol.residual);
                 }
             }
         }

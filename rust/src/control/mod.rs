@@ -444,19 +444,21 @@ impl Controller {
                 let r_des = rt * (pf - x.p);
                 let rd_des = rt * (vf - x.pd) - x.w.cross(&r_des);
                 let sol = ik::solve(&model.geo, s, &r_des, &self.warm[s]);
-                self.warm[s] = sol.q;
                 (sol.q, ik::joint_rates(&sol, &rd_des))
             } else if supporting {
                 // Upright body (R_des = I) at the pendulum height above this foot.
                 let r_des = feet[s] - pb_des;
                 let rd_des = -vb_des;
                 let sol = ik::solve(&model.geo, s, &r_des, &self.warm[s]);
-                self.warm[s] = sol.q;
                 expected[s] = Vector3::new(0.0, 0.0, support_share * f_z);
                 (sol.q, ik::joint_rates(&sol, &rd_des))
             } else {
                 (self.hold[s], [0.0; 3])
             };
+            // Next tick's IK starts where the reference will be: one Newton step suffices.
+            for k in 0..3 {
+                self.warm[s][k] = q_des[k] + qd_des[k] * cfg.control_dt;
+            }
             let q = leg_q(x, s);
             let qd = leg_qd(x, s);
             let e = [q_des[0] - q[0], q_des[1] - q[1]];
@@ -467,10 +469,11 @@ impl Controller {
                 joint[PHI_K[s]] = cfg.stance_knee_kp * (q_des[2] - q[2]) + cfg.stance_knee_kd * (qd_des[2] - qd[2]);
             } else {
                 // Free leg: acceleration gains through the leg's effective 2×2 joint inertia.
-                let chol = &prep.chol;
                 let (ig, ip) = (6 + s, 8 + s);
-                let cg = chol.solve(&crate::dynamics::Vec10::ith(ig, 1.0));
-                let cp = chol.solve(&crate::dynamics::Vec10::ith(ip, 1.0));
+                let mut unit = [[0.0; 10]; 2];
+                unit[0][ig] = 1.0;
+                unit[1][ip] = 1.0;
+                let [cg, cp] = prep.chol.solve_many(&unit);
                 let y = Matrix2::new(cg[ig], cp[ig], cg[ip], cp[ip]);
                 let lambda = y.try_inverse().unwrap_or_else(Matrix2::zeros);
                 let acc = Vector2::new(cfg.swing_kp * e[0] + cfg.swing_kd * ed[0], cfg.swing_kp * e[1] + cfg.swing_kd * ed[1]);
