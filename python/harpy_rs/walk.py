@@ -222,6 +222,30 @@ class WalkResult:
                     slips.append(float(np.sqrt((d**2).sum(axis=1)).max()))
         return np.asarray(slips)
 
+    def pendulum_fit(self, axis: int = 1, settle: float = 2.0) -> dict[str, float]:
+        """The pendulum the robot actually walks on, measured: over single-support samples after
+        `settle` s, a least-squares fit of the CoM's horizontal acceleration (ground + thrust
+        forces / m) against its offset from the CoP, a = ω² (c − p) + const, along `axis`
+        (1: frontal plane, default; 0: sagittal). Returns the fitted ω, the virtual-buoyancy
+        prediction ω' = √((g − F_thrust,z/m)/z0) from the mean delivered thrust, and the fit's R²."""
+        params = _core.Params.from_dict(self.params)
+        m = params.total_mass
+        com, _ = self.com()
+        sel = (self.stance >= 0) & self.cop_valid & (self.t > max(settle, self._walk_start()))
+        if sel.sum() < 10:
+            raise _core.InvalidInputError("pendulum_fit: expected a walk with single support after settle, got too few samples")
+        force = self.u_ground[:, axis] + self.u_ground[:, 3 + axis] + self.u_thrust[:, axis] + self.u_thrust[:, 3 + axis]
+        a = force[sel] / m
+        d = (com[:, axis] - self.cop[:, axis])[sel]
+        design = np.column_stack([d, np.ones_like(d)])
+        (k, c0), *_ = np.linalg.lstsq(design, a, rcond=None)
+        resid = a - design @ np.array([k, c0])
+        r2 = 1.0 - float(resid @ resid) / float(((a - a.mean()) ** 2).sum())
+        lift = float((self.u_thrust[sel, 2] + self.u_thrust[sel, 5]).mean())
+        g_eff = params.g - lift / m
+        return {"omega_fit": float(np.sqrt(max(k, 0.0))), "omega_buoyancy": float(np.sqrt(g_eff / self.config["z0"])),
+                "r2": r2, "g_eff": g_eff, "mean_lift": lift}
+
     def summary(self, settle: float = 5.0) -> dict[str, Any]:
         """Numbers of the walk, measured after `settle` s (or over the second half of a shorter
         run): mean speed, step length and time, cost of transport, stride-to-stride
