@@ -1,0 +1,172 @@
+"""The ``harpy-rs`` command.
+
+    harpy-rs walk      drop Harpy slightly above flat ground, walk with the thrust-aware
+                       capture-point controller, converge to a limit cycle; write the result
+                       (.npz), a summary (.json) and the seed's figures; print the summary
+    harpy-rs params    print a preset's parameters (TOML)
+    harpy-rs export    write the model as URDF and/or MJCF
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from . import _core
+from ._io import atomic_write_text
+
+
+def _load_params(args: argparse.Namespace) -> _core.Params:
+    if args.params:
+        return _core.Params.from_toml(args.params)
+    return _core.Params.preset(args.preset)
+
+
+def _load_config(path: str | None) -> dict[str, Any]:
+    if not path:
+        return {}
+    with open(path, "rb") as f:
+        doc = tomllib.load(f)
+    return dict(doc.get("controller", doc))
+
+
+def _push(spec: str) -> _core.Push:
+    try:
+        fx, fy, fz, t0, dur = (float(v) for v in spec.split(","))
+    except ValueError:
+        raise SystemExit(f"--push: expected FX,FY,FZ,T0,DURATION (N, N, N, s, s), got {spec!r}") from None
+    return _core.Push((fx, fy, fz), t0=t0, duration=dur)
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "n/a"
+        return f"{v:.4g}"
+    return "n/a" if v is None else str(v)
+
+
+def cmd_walk(args: argparse.Namespace) -> int:
+    from .walk import simulate_walk
+
+    params = _load_params(args)
+    config = _load_config(args.config)
+    pushes = [_push(s) for s in args.push]
+    print(f"harpy-rs {_core.__version__}: walking {args.duration:g} s at {args.speed if args.speed is not None else config.get('speed', 0.3)} m/s, "
+          f"thrust fraction {args.thrust_fraction if args.thrust_fraction is not None else config.get('thrust_fraction', 0.3)}, "
+          f"dropped {args.drop * 100:g} cm ({'preset ' + args.preset if not args.params else args.params})")
+    t0 = time.perf_counter()
+    result = simulate_walk(
+        duration=args.duration, speed=args.speed, thrust_fraction=args.thrust_fraction, params=params, config=config or None,
+        pushes=pushes, dt=args.dt, method=args.method, drop_height=args.drop,
+    )
+    wall = time.perf_counter() - t0
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    result.save(out / "walk.npz")
+    summary = result.summary()
+    summary["wall_time_s"] = wall
+    summary["real_time_factor"] = result.t_end / wall if wall > 0 else float("nan")
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    figures = []
+    if not args.no_figures:
+        from .plots import walk_figures
+
+        figures = walk_figures(result, out / "figures")
+    rows = [
+        ("status", summary["status"] + (f" ({summary['message']})" if summary["message"] else "")),
+        ("simulated time (s)", summary["duration"]),
+        ("wall time (s)", wall),
+        ("real-time factor", summary["real_time_factor"]),
+        ("steps", summary["steps"]),
+        ("mean speed after 5 s (m/s)", summary["mean_speed"]),
+        ("step length / time (m, s)", f"{_fmt(summary['step_length_mean'])} / {_fmt(summary['step_time_mean'])}"),
+        ("limit cycle: 5 strides < 1e-3 at (s)", summary["converged_at"]),
+        ("last stride-to-stride change", summary["stride_change_last"]),
+        ("foot slip per step, max (mm)", summary["foot_slip_max"] * 1e3),
+        ("cost of transport (joints)", summary["cost_of_transport"]),
+        ("peak hip / knee torque (N·m)", f"{_fmt(summary['peak_hip_torque'])} / {_fmt(summary['peak_knee_torque'])}"),
+        ("peak thrust per thruster (N)", summary["peak_thrust"]),
+    ]
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"  {k:<{width}}  {_fmt(v)}")
+    print(f"wrote {out / 'walk.npz'}, {out / 'summary.json'}" + (f" and {len(figures)} figures in {out / 'figures'}" if figures else ""))
+    return 0 if result.status == "ok" else 1
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    p = _load_params(args)
+    for k, v in p.to_dict().items():
+        print(f"{k} = {json.dumps(v)}")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    p = _load_params(args)
+    if not (args.urdf or args.mjcf):
+        raise SystemExit("export: give --urdf PATH and/or --mjcf PATH")
+    if args.urdf:
+        p.to_urdf(args.urdf)
+        print(f"wrote {args.urdf}")
+    if args.mjcf:
+        p.to_mjcf(args.mjcf)
+        print(f"wrote {args.mjcf}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="harpy-rs", description="Harpy: full dynamics and thrust-aware capture-point walking.")
+    ap.add_argument("--version", action="version", version=f"harpy-rs {_core.__version__}")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    def add_params(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--preset", default="harpy", choices=["harpy", "lab"], help="parameter preset (default: harpy)")
+        p.add_argument("--params", help="TOML file of parameters (overrides --preset)")
+
+    w = sub.add_parser("walk", help="walk Harpy and write results and figures")
+    add_params(w)
+    w.add_argument("--duration", type=float, default=20.0, help="simulated time, s (default 20)")
+    w.add_argument("--speed", type=float, default=None, help="commanded speed, m/s (default 0.3)")
+    w.add_argument("--thrust-fraction", type=float, default=None, help="vertical thrust / weight (default 0.3)")
+    w.add_argument("--config", help="TOML file of controller settings (a [controller] table or top-level keys)")
+    w.add_argument("--dt", type=float, default=1e-3, help="integrator step, s (default 1e-3)")
+    w.add_argument("--method", default="semi_implicit", choices=["semi_implicit", "rk4"])
+    w.add_argument("--drop", type=float, default=0.02, help="start height of the soles above the ground, m (default 0.02)")
+    w.add_argument("--push", action="append", default=[], metavar="FX,FY,FZ,T0,DUR", help="a push on the body CoM (repeatable)")
+    w.add_argument("--out", default="harpy_out", help="output directory (default harpy_out)")
+    w.add_argument("--no-figures", action="store_true", help="skip the figures")
+    w.set_defaults(func=cmd_walk)
+
+    p = sub.add_parser("params", help="print parameters")
+    add_params(p)
+    p.set_defaults(func=cmd_params)
+
+    e = sub.add_parser("export", help="export the model as URDF / MJCF")
+    add_params(e)
+    e.add_argument("--urdf")
+    e.add_argument("--mjcf")
+    e.set_defaults(func=cmd_export)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except _core.HarpyError as e:
+        print(f"harpy-rs: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("harpy-rs: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,210 @@
+"""Figures: the seed's walking figures (states, joint torques, ground forces, thrust, contact
+points and CoM path, snapshots) from a WalkResult, the stride-to-stride convergence, and the
+capture point for several g' (seed Fig. cp). Headless: matplotlib's Agg backend, PNG files
+written atomically."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ._io import atomic_open  # noqa: E402
+
+if TYPE_CHECKING:
+    from .walk import WalkResult
+
+__all__ = ["walk_figures", "save_figure"]
+
+_LEG = ("left", "right")
+
+
+def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 130) -> Path:
+    """Saves a figure as PNG atomically and closes it."""
+    p = Path(path)
+    with atomic_open(p, "wb") as f:
+        fig.savefig(f, format="png", dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return p
+
+
+def _euler(x: np.ndarray) -> np.ndarray:
+    r = x[:, 0:9].reshape(-1, 3, 3)
+    roll = np.arctan2(r[:, 2, 1], r[:, 2, 2])
+    pitch = np.arcsin(np.clip(-r[:, 2, 0], -1, 1))
+    yaw = np.arctan2(r[:, 1, 0], r[:, 0, 0])
+    return np.column_stack([roll, pitch, yaw])
+
+
+def _states(r: WalkResult) -> Any:
+    fig, ax = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    t, x = r.t, r.x
+    com, vel = r.com()
+    for k, name in enumerate("xyz"):
+        ax[0, 0].plot(t, com[:, k], label=f"CoM {name}")
+        ax[0, 1].plot(t, vel[:, k], label=f"CoM v{name}")
+    eul = np.degrees(_euler(x))
+    for k, name in enumerate(("roll", "pitch", "yaw")):
+        ax[1, 0].plot(t, eul[:, k], label=name)
+        ax[1, 1].plot(t, x[:, 18 + k], label=f"ω_B {'xyz'[k]}")
+    names = ("γ_h", "φ_h", "φ_k")
+    for j, n in enumerate(names):
+        for s in range(2):
+            style = "-" if s == 0 else "--"
+            ax[2, 0].plot(t, x[:, 12 + 2 * j + s], style, label=f"{n} {_LEG[s][0].upper()}")
+            ax[2, 1].plot(t, x[:, 24 + 2 * j + s], style, label=f"{n}' {_LEG[s][0].upper()}")
+    titles = ["CoM position (m)", "CoM velocity (m/s)", "body attitude (deg)", "body rate (rad/s)", "joint angles (rad)", "joint rates (rad/s)"]
+    for a, title in zip(ax.flat, titles):
+        a.set_title(title, fontsize=10)
+        a.legend(fontsize=7, ncol=3)
+        a.grid(alpha=0.3)
+    for a in ax[-1]:
+        a.set_xlabel("t (s)")
+    fig.suptitle("Harpy state trajectories (cf. seed Fig. states)")
+    return fig
+
+
+def _torques(r: WalkResult) -> Any:
+    fig, ax = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    for s in range(2):
+        ax[0].plot(r.t, r.u_joint[:, s], label=f"frontal hip τ_P {_LEG[s]}")
+        ax[1].plot(r.t, r.u_joint[:, 2 + s], label=f"sagittal hip τ_H {_LEG[s]}")
+        ax[2].plot(r.t, r.knee_torque[:, s], label=f"knee τ_K {_LEG[s]}")
+    for a in ax:
+        a.set_ylabel("N·m")
+        a.legend(fontsize=8)
+        a.grid(alpha=0.3)
+    ax[-1].set_xlabel("t (s)")
+    fig.suptitle("Joint torques (cf. seed Fig. torques); knee: the torque that balances the ground force")
+    return fig
+
+
+def _grf(r: WalkResult) -> Any:
+    fig, ax = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    for k, name in enumerate("xyz"):
+        for s in range(2):
+            ax[k].plot(r.t, r.u_ground[:, 3 * s + k], label=f"{_LEG[s]} foot")
+        ax[k].set_ylabel(f"f_{name} (N)")
+        ax[k].legend(fontsize=8)
+        ax[k].grid(alpha=0.3)
+    ax[-1].set_xlabel("t (s)")
+    fig.suptitle("Ground reaction forces (cf. seed Fig. grf)")
+    return fig
+
+
+def _thrust(r: WalkResult) -> Any:
+    fig, ax = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+    for s in range(2):
+        f = r.u_thrust[:, 3 * s : 3 * s + 3]
+        for k, name in enumerate("xyz"):
+            ax[s].plot(r.t, f[:, k], label=f"f_{name}")
+        ax[s].plot(r.t, np.linalg.norm(f, axis=1), "k:", label="|f|")
+        ax[s].set_ylabel(f"{_LEG[s]} thruster (N)")
+        ax[s].legend(fontsize=8, ncol=4)
+        ax[s].grid(alpha=0.3)
+    ax[-1].set_xlabel("t (s)")
+    fig.suptitle("Thruster forces, inertial frame (cf. seed Fig. thruster)")
+    return fig
+
+
+def _contacts(r: WalkResult, top: bool) -> Any:
+    com, _ = r.com()
+    fig = plt.figure(figsize=(10, 5 if top else 7))
+    ax = fig.add_subplot(111) if top else fig.add_subplot(111, projection="3d")
+    pos, foot = r.touchdown_position, r.touchdown_foot
+    sel = r.touchdown_t > 0.5
+    colors = ("tab:blue", "tab:red")
+    scale = 0.004  # m per N for the force arrows
+    every = max(1, len(r.t) // 400)
+    feet = r.foot_positions()
+    for s in range(2):
+        p = pos[sel & (foot == s)]
+        loaded = np.flatnonzero(r.u_ground[::every, 3 * s + 2] > 0) * every
+        f = r.u_ground[loaded, 3 * s : 3 * s + 3] * scale
+        base = feet[loaded, s]
+        if top:
+            ax.plot(p[:, 0], p[:, 1], "o", color=colors[s], label=f"{_LEG[s]} footholds")
+            ax.quiver(base[:, 0], base[:, 1], f[:, 0], f[:, 1], color=colors[s], alpha=0.3, angles="xy", scale_units="xy", scale=1, width=0.002)
+        else:
+            ax.scatter(p[:, 0], p[:, 1], p[:, 2], color=colors[s], label=f"{_LEG[s]} footholds")
+            ax.quiver(base[:, 0], base[:, 1], base[:, 2], f[:, 0], f[:, 1], f[:, 2], color=colors[s], alpha=0.3, linewidth=0.6)
+    if top:
+        ax.plot(com[:, 0], com[:, 1], "k-", lw=1, label="CoM")
+        ax.plot(r.capture_point[r.stance >= 0, 0], r.capture_point[r.stance >= 0, 1], ",", color="tab:green", label="capture point")
+        # The first couple of metres: the start and the limit cycle, at a readable scale.
+        x0 = float(com[0, 0])
+        ax.set_xlim(x0 - 0.1, x0 + 2.0)
+        ax.set_ylim(-0.25, 0.25)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.grid(alpha=0.3)
+    else:
+        ax.plot(com[:, 0], com[:, 1], com[:, 2], "k-", lw=1, label="CoM")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("z (m)")
+    ax.legend(fontsize=8)
+    fig.suptitle(f"Contact points, ground forces ({1 / scale:.0f} N per m) and CoM path, {'top' if top else 'isometric'} view")
+    return fig
+
+
+def _snapshots(r: WalkResult, n: int = 10) -> Any:
+    m = r.model
+    t_walk = r.t[r.phase != 0]
+    t0 = t_walk[0] if len(t_walk) else 0.0
+    times = np.linspace(t0, min(t0 + 2.0 * r.config["step_time"] * 3, r.t[-1]), n)
+    idx = np.searchsorted(r.t, times).clip(0, len(r.t) - 1)
+    pts = m.points(r.x[idx])
+    fig, ax = plt.subplots(figsize=(12, 3.5))
+    chain = ("body", "pelvis", "hip", "knee", "foot")
+    for i in range(len(idx)):
+        shade = 0.25 + 0.75 * i / max(1, len(idx) - 1)
+        for s, suf in enumerate(("l", "r")):
+            xs = [pts["body"][i]] + [pts[f"{c}_{suf}"][i] for c in chain[1:]]
+            xs = np.array(xs)
+            ax.plot(xs[:, 0], xs[:, 2], "-o", ms=2, color=(0.1, 0.3 * s, 0.8 - 0.6 * s, shade))
+        th = np.array([pts["thruster_l"][i], pts["body"][i]])
+        ax.plot(th[:, 0], th[:, 2], "-", color=(0.9, 0.5, 0.0, shade))
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    ax.set_title("Snapshots of thruster-assisted walking, side view (cf. seed Fig. snapshots)")
+    return fig
+
+
+def _convergence(r: WalkResult) -> Any:
+    t, d = r.stride_changes()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    if len(t):
+        ax.semilogy(t, d, "o-")
+    ax.axhline(1e-3, color="k", ls="--", lw=0.8, label="1e-3")
+    ax.set_xlabel("left touchdown time (s)")
+    ax.set_ylabel("max |Δ reduced state| stride to stride")
+    ax.set_title("Convergence to the limit cycle (Poincaré section at left touchdown)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    return fig
+
+
+def walk_figures(result: WalkResult, outdir: str | os.PathLike[str]) -> list[Path]:
+    """Writes the walking figures of `result` into `outdir` and returns their paths."""
+    out = Path(outdir)
+    figs = {
+        "states.png": _states(result),
+        "torques.png": _torques(result),
+        "grf.png": _grf(result),
+        "thrust.png": _thrust(result),
+        "contacts_top.png": _contacts(result, top=True),
+        "contacts_iso.png": _contacts(result, top=False),
+        "snapshots.png": _snapshots(result),
+        "convergence.png": _convergence(result),
+    }
+    return [save_figure(fig, out / name) for name, fig in figs.items()]
