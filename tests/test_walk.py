@@ -20,12 +20,12 @@ def test_default_walk_does_not_fall_and_tracks_speed(default_walk: hr.WalkResult
     r = default_walk
     assert r.status == "ok", r.message
     assert r.t_end == pytest.approx(30.0)
-    s = r.summary(settle=5.0)
+    s = r.summary()
     assert abs(s["mean_speed"] - 0.3) < 0.1 * 0.3, s["mean_speed"]
 
 
 def test_poincare_section_converges_within_15_s(default_walk: hr.WalkResult) -> None:
-    t, z = default_walk.poincare(foot=0)
+    t, z = default_walk.poincare()
     assert z.shape[1] == len(hr.walk.REDUCED_STATE_NAMES)
     # The section is an event between integrator steps: touchdown times are not on the grid.
     assert np.any(np.abs(t / 1e-3 - np.round(t / 1e-3)) > 1e-3)

@@ -97,23 +97,14 @@ REDUCED_STATE_NAMES: tuple[str, ...] = (
 
 def reduced_state(model: _core.HarpyModel, x: ArrayLike) -> NDArray[np.float64]:
     """Poincaré coordinates (N, 21) of states (N, 30); names in REDUCED_STATE_NAMES."""
-    xs = np.atleast_2d(np.asarray(x, dtype=float))
-    com, vel = model.com(xs)
-    r = xs[:, 0:9].reshape(-1, 3, 3)
-    yaw = np.arctan2(r[:, 1, 0], r[:, 0, 0])
-    pitch = np.arcsin(np.clip(-r[:, 2, 0], -1.0, 1.0))
-    roll = np.arctan2(r[:, 2, 1], r[:, 2, 2])
-    c, s = np.cos(yaw), np.sin(yaw)
-    vx = c * vel[:, 0] + s * vel[:, 1]
-    vy = -s * vel[:, 0] + c * vel[:, 1]
-    ground = np.array([model.terrain.height(px, py) for px, py in com[:, :2]])
-    return np.column_stack([com[:, 2] - ground, vx, vy, vel[:, 2], roll, pitch, xs[:, 18:21], xs[:, 12:18], xs[:, 24:30]])
+    return np.atleast_2d(model.reduced_state(np.atleast_2d(np.asarray(x, dtype=float))))
 
 
 _ARRAYS = (
     "t", "x", "u_joint", "knee_torque", "u_thrust", "thrust_requested", "thrust_saturated",
     "u_ground", "cop", "cop_valid", "capture_point", "target", "omega", "stance", "phase",
     "progress", "touchdown_t", "touchdown_foot", "touchdown_position", "touchdown_state",
+    "poincare_t", "poincare_state", "stride_change", "step_slip", "step_t", "step_foot", "step_position",
 )
 
 
@@ -150,6 +141,14 @@ class WalkResult:
     touchdown_foot: NDArray[np.int64]
     touchdown_position: NDArray[np.float64]
     touchdown_state: NDArray[np.float64]
+    poincare_t: NDArray[np.float64]
+    poincare_state: NDArray[np.float64]
+    stride_change: NDArray[np.float64]
+    step_slip: NDArray[np.float64]
+    step_t: NDArray[np.float64]
+    step_foot: NDArray[np.int64]
+    step_position: NDArray[np.float64]
+    summary_data: dict[str, Any]
     status: str
     message: str
     t_end: float
@@ -169,22 +168,14 @@ class WalkResult:
         """Whole-robot CoM position and velocity (n, 3) each."""
         return self.model.com(self.x)  # type: ignore[no-any-return]
 
-    def poincare(self, foot: int = 0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Times and reduced states (REDUCED_STATE_NAMES) at each touchdown of `foot`
-        (0 left, default) after walking started, located between integrator steps."""
-        start = self._walk_start()
-        sel = (self.touchdown_foot == foot) & (self.touchdown_t > start)
-        states = self.touchdown_state[sel]
-        if len(states) == 0:
-            return np.zeros(0), np.zeros((0, len(REDUCED_STATE_NAMES)))
-        return self.touchdown_t[sel], reduced_state(self.model, states)
+    def poincare(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Times and reduced states (REDUCED_STATE_NAMES) at each left touchdown after walking
+        started, located between integrator steps (computed in the core during the run)."""
+        return self.poincare_t, self.poincare_state
 
     def stride_changes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(times, max-norm change of the reduced state from the previous left touchdown)."""
-        t, z = self.poincare(0)
-        if len(t) < 2:
-            return np.zeros(0), np.zeros(0)
-        return t[1:], np.abs(np.diff(z, axis=0)).max(axis=1)
+        return self.poincare_t[1:], self.stride_change
 
     def converged_at(self, tol: float = 1e-3, strides: int = 5) -> float | None:
         """Time of the first left touchdown that ends `strides` consecutive stride-to-stride
@@ -197,10 +188,6 @@ class WalkResult:
                 return float(ti)
         return None
 
-    def _walk_start(self) -> float:
-        walking = np.flatnonzero(self.phase != 0)
-        return float(self.t[walking[0]]) if len(walking) else math.inf
-
     def foot_positions(self) -> NDArray[np.float64]:
         """Feet positions (n, 2, 3), m."""
         pts = self.model.points(self.x)
@@ -209,18 +196,7 @@ class WalkResult:
     def foot_slip(self) -> NDArray[np.float64]:
         """Horizontal slip of the supporting foot over each contact interval after walking
         started (m, one entry per stance): max distance from where the foot first touched."""
-        feet = self.foot_positions()
-        start = self._walk_start()
-        slips = []
-        for s in range(2):
-            contact = self.u_ground[:, 3 * s + 2] > 0.0
-            edges = np.flatnonzero(np.diff(contact.astype(np.int8)) != 0) + 1
-            bounds = np.concatenate([[0], edges, [len(contact)]])
-            for a, b in zip(bounds[:-1], bounds[1:]):
-                if contact[a] and self.t[a] > start and b - a > 1:
-                    d = feet[a:b, s, :2] - feet[a, s, :2]
-                    slips.append(float(np.sqrt((d**2).sum(axis=1)).max()))
-        return np.asarray(slips)
+        return self.step_slip
 
     def pendulum_fit(self, axis: int = 1, settle: float = 2.0) -> dict[str, float]:
         """The pendulum the robot actually walks on, measured: over single-support samples after
@@ -231,9 +207,11 @@ class WalkResult:
         params = _core.Params.from_dict(self.params)
         m = params.total_mass
         com, _ = self.com()
-        sel = (self.stance >= 0) & self.cop_valid & (self.t > max(settle, self._walk_start()))
+        walking = np.flatnonzero(self.phase != 0)
+        start = float(self.t[walking[0]]) if len(walking) else math.inf
+        sel = (self.stance >= 0) & self.cop_valid & (self.t > max(settle, start))
         if sel.sum() < 10:
-            raise _core.InvalidInputError("pendulum_fit: expected a walk with single support after settle, got too few samples")
+            raise _core.InvalidInputError("pendulum_fit: expected a recorded walk with single support after settle, got too few samples")
         force = self.u_ground[:, axis] + self.u_ground[:, 3 + axis] + self.u_thrust[:, axis] + self.u_thrust[:, 3 + axis]
         a = force[sel] / m
         d = (com[:, axis] - self.cop[:, axis])[sel]
@@ -246,66 +224,27 @@ class WalkResult:
         return {"omega_fit": float(np.sqrt(max(k, 0.0))), "omega_buoyancy": float(np.sqrt(g_eff / self.config["z0"])),
                 "r2": r2, "g_eff": g_eff, "mean_lift": lift}
 
-    def summary(self, settle: float = 5.0) -> dict[str, Any]:
-        """Numbers of the walk, measured after `settle` s (or over the second half of a shorter
-        run): mean speed, step length and time, cost of transport, stride-to-stride
-        convergence, foot slip per step, peak torques and thrusts."""
-        com, vel = self.com()
-        t = self.t
-        t_a = settle if t[-1] > settle + 1.0 else t[-1] / 2
-        a = int(np.searchsorted(t, t_a))
-        dist = com[-1, 0] - com[a, 0]
-        span = t[-1] - t[a]
-        mean_speed = dist / span if span > 0 else float("nan")
-        # Steps: touchdowns alternating feet, after the first step started.
-        start = self._walk_start()
-        sel = self.touchdown_t > start
-        td_t, td_f, td_p = self.touchdown_t[sel], self.touchdown_foot[sel], self.touchdown_position[sel]
-        keep = np.concatenate([[True], td_f[1:] != td_f[:-1]]) if len(td_f) else np.zeros(0, bool)
-        td_t, td_p = td_t[keep], td_p[keep]
-        late = td_t > t_a
-        step_times = np.diff(td_t)[late[1:]] if len(td_t) > 1 else np.zeros(0)
-        step_lengths = np.diff(td_p[:, 0])[late[1:]] if len(td_t) > 1 else np.zeros(0)
-        # Positive mechanical work of the joints (hips: torque × rate; knees: actuator torque).
-        dt = np.diff(t, append=t[-1])
-        rates = self.x[:, 24:30]
-        power = np.concatenate([self.u_joint[:, :4] * rates[:, :4], self.knee_torque * rates[:, 4:]], axis=1)
-        work = float((np.clip(power, 0.0, None).sum(axis=1) * dt)[a:].sum())
-        params = _core.Params.from_dict(self.params)
-        weight = params.total_mass * params.g
-        thrust_norm = np.linalg.norm(self.u_thrust.reshape(-1, 2, 3), axis=2)
-        slips = self.foot_slip()
-        tc, dc = self.stride_changes()
-        return {
+    def summary(self) -> dict[str, Any]:
+        """Numbers of the walk, measured by the core during the run (averages after
+        `settle` s, a setting of simulate_walk): mean speed, step length and time, cost of
+        transport, stride-to-stride convergence, foot slip per step, peak torques and thrusts."""
+        out: dict[str, Any] = {
             "status": self.status,
             "message": self.message,
             "duration": float(self.t_end),
             "steps": int(self.steps),
-            "mean_speed": float(mean_speed),
             "commanded_speed": float(self.config["speed"]),
             "thrust_fraction": float(self.config["thrust_fraction"]),
-            "lateral_drift_max": float(np.abs(com[:, 1] - com[0, 1]).max()),
-            "step_time_mean": float(step_times.mean()) if len(step_times) else float("nan"),
-            "step_length_mean": float(step_lengths.mean()) if len(step_lengths) else float("nan"),
-            "cost_of_transport": work / (weight * dist) if dist > 0 else float("nan"),
-            "thrust_impulse_per_m": float((thrust_norm.sum(axis=1) * dt)[a:].sum() / dist) if dist > 0 else float("nan"),
-            "stride_change_last": float(dc[-1]) if len(dc) else float("nan"),
-            "converged_at": self.converged_at(),
-            "foot_slip_max": float(slips.max()) if len(slips) else 0.0,
-            "foot_slip_mean": float(slips.mean()) if len(slips) else 0.0,
-            "peak_hip_torque": float(np.abs(self.u_joint[:, :4]).max()),
-            "peak_knee_torque": float(np.abs(self.knee_torque).max()),
-            "peak_thrust": float(thrust_norm.max()),
-            "thrust_saturated_fraction": float(self.thrust_saturated.mean()),
-            "peak_ground_force": float(np.abs(self.u_ground[:, [2, 5]]).max()),
         }
+        out.update(self.summary_data)
+        return out
 
     # ---- files --------------------------------------------------------------------------
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Writes an .npz (no pickles) atomically: arrays, status, config, params, version."""
         meta = {
-            "status": self.status, "message": self.message, "t_end": self.t_end, "steps": self.steps,
+            "status": self.status, "message": self.message, "t_end": self.t_end, "steps": self.steps, "summary": self.summary_data,
             "config": self.config, "params": self.params, "settings": self.settings, "version": self.version,
             "units": "SI", "state_layout": dict(_core.STATE_LAYOUT),
         }
@@ -318,7 +257,7 @@ class WalkResult:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             arrays = {k: z[k] for k in _ARRAYS}
-        return cls(**arrays, status=meta["status"], message=meta["message"], t_end=meta["t_end"], steps=meta["steps"],
+        return cls(**arrays, summary_data=meta["summary"], status=meta["status"], message=meta["message"], t_end=meta["t_end"], steps=meta["steps"],
                    config=meta["config"], params=meta["params"], settings=meta["settings"], version=meta["version"])
 
     def __repr__(self) -> str:
@@ -352,6 +291,7 @@ def simulate_walk(
     record_every: int = 1,
     drop_height: float = 0.02,
     terrain: _core.Terrain | None = None,
+    settle: float = 5.0,
 ) -> WalkResult:
     """Walks Harpy with the thrust-aware capture-point controller (seed section IV).
 
@@ -367,10 +307,12 @@ def simulate_walk(
     cfg = _config_dict(config, speed=speed, thrust_fraction=thrust_fraction)
     if x0 is None:
         x0 = _core.standing_state(p, clearance=drop_height, terrain=terrain)
-    raw = _core.simulate_walk_raw(p, x0, cfg, float(duration), float(dt), method, pushes, int(record_every), terrain)
-    settings = {"duration": float(duration), "dt": float(dt), "method": method, "record_every": int(record_every),
+    if record_every < 1:
+        raise _core.InvalidInputError(f"record_every: expected an integer >= 1 (simulate_batch runs without records), got {record_every}")
+    raw = _core.simulate_walk_raw(p, x0, cfg, float(duration), float(dt), method, pushes, int(record_every), terrain, float(settle))
+    settings = {"duration": float(duration), "dt": float(dt), "method": method, "record_every": int(record_every), "settle": float(settle),
                 "drop_height": float(drop_height), "pushes": [
                     {"force": pu.force.tolist(), "point": pu.point.tolist(), "t0": pu.t0, "duration": pu.duration} for pu in pushes
                 ]}
-    return WalkResult(**{k: raw[k] for k in _ARRAYS}, status=raw["status"], message=raw["message"], t_end=raw["t_end"],
+    return WalkResult(**{k: raw[k] for k in _ARRAYS}, summary_data=dict(raw["summary"]), status=raw["status"], message=raw["message"], t_end=raw["t_end"],
                       steps=raw["steps"], config=cfg, params=p.to_dict(), settings=settings)

@@ -240,7 +240,7 @@ impl SimulatorCore {
 
 use crate::control::{Controller, ControllerConfig};
 use crate::ground;
-use crate::record::{Touchdown, WalkRecord, interpolate};
+use crate::record::{SummaryAccumulator, Touchdown, WalkRecord, interpolate, reduced_state};
 
 /// Settings of one closed-loop run that are not the controller's.
 #[derive(Debug, Clone, Copy)]
@@ -249,13 +249,16 @@ pub struct WalkSettings {
     /// Integrator step, s; must divide the controller period.
     pub dt: f64,
     pub method: Method,
-    /// Record every n-th controller tick.
+    /// Record every n-th controller tick; 0 keeps no per-tick channels (summary, touchdowns
+    /// and per-step analysis only: what a batch needs).
     pub record_every: usize,
+    /// Averages of the summary start here, s.
+    pub settle: f64,
 }
 
 impl Default for WalkSettings {
     fn default() -> Self {
-        WalkSettings { duration: 10.0, dt: 1e-3, method: Method::SemiImplicit, record_every: 1 }
+        WalkSettings { duration: 10.0, dt: 1e-3, method: Method::SemiImplicit, record_every: 1, settle: 5.0 }
     }
 }
 
@@ -288,11 +291,18 @@ pub fn simulate_walk(
     }
     let mut ctrl = Controller::new(*cfg, model, x0)?;
     let n_ticks = (settings.duration / cfg.control_dt).round() as usize;
+    let keep = settings.record_every > 0;
     let rec_every = settings.record_every.max(1);
     let mut rec = WalkRecord::default();
-    let cap = n_ticks / rec_every + 2;
-    rec.t.reserve(cap);
-    rec.x.reserve(cap * NX);
+    if keep {
+        let cap = n_ticks / rec_every + 2;
+        rec.t.reserve(cap);
+        rec.x.reserve(cap * NX);
+    }
+    if !(settings.settle.is_finite() && settings.settle >= 0.0) {
+        return Err(HarpyError::input("settle", "a finite time >= 0 s", settings.settle));
+    }
+    let mut acc = SummaryAccumulator::new(settings.settle, settings.duration);
     let mut x = *x0;
     let mut last_ground = [Vector3::zeros(); 2];
     let mut buf = [BodyForce::default(); MAX_ACTIVE_PUSHES];
@@ -361,7 +371,9 @@ pub fn simulate_walk(
                             let alpha = gaps[s] / (gaps[s] - gaps1[s]);
                             let xs = interpolate(&x, &x1, alpha);
                             let pf = model.points(&xs).legs[s].foot;
-                            rec.touchdowns.push(Touchdown { t: ts + alpha * h, foot: s, position: pf, state: xs.to_array() });
+                            let td = Touchdown { t: ts + alpha * h, foot: s, position: pf, state: xs.to_array() };
+                            acc.touchdown(&td, reduced_state(model, &xs));
+                            rec.touchdowns.push(td);
                         }
                     }
                     gaps = gaps1;
@@ -375,7 +387,7 @@ pub fn simulate_walk(
                         crate::integrate::StepFailure::StepTooLarge { .. } => Status::StepTooLarge,
                     };
                     rec.message = format!("t = {ts:.6} s: {}", fail.message(settings.method, h));
-                    if k % rec_every == 0 {
+                    if keep && k % rec_every == 0 {
                         record(&mut rec, t, &x_tick, &kin_tick, &out, &last_ground);
                     }
                     rec.t_end = ts;
@@ -383,9 +395,12 @@ pub fn simulate_walk(
                 }
             }
         }
-        if k % rec_every == 0 {
+        if keep && k % rec_every == 0 {
             record(&mut rec, t, &x_tick, &kin_tick, &out, &applied);
         }
+        let (com_tick, _) = model.com_from(&x_tick, &kin_tick);
+        let feet_tick = [x_tick.p + x_tick.r * kin_tick.legs[0].r_f, x_tick.p + x_tick.r * kin_tick.legs[1].r_f];
+        acc.tick(t, cfg.control_dt, &x_tick, &com_tick, &out, &applied, &model.knee_torques_from(&x_tick, &kin_tick, &applied), &feet_tick);
         last_ground = applied;
         rec.t_end = t + cfg.control_dt;
         if let Some(why) = ctrl.fallen(model, &x, &prep) {
@@ -395,5 +410,8 @@ pub fn simulate_walk(
         }
     }
     rec.steps = ctrl.steps;
+    let (summary, analysis) = acc.finish(model.params.total_mass() * model.params.g);
+    rec.summary = summary;
+    rec.analysis = analysis;
     Ok(rec)
 }

@@ -383,6 +383,13 @@ impl PyModel {
         Ok(d)
     }
 
+    /// Poincaré-section coordinates (21,) or (N, 21) of the walking analysis: CoM height, CoM
+    /// velocity in the heading frame, roll, pitch, ω_B, joint angles and rates (names in
+    /// harpy_rs.walk.REDUCED_STATE_NAMES).
+    fn reduced_state(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.flat_map::<{ crate::record::REDUCED_DIM }>(py, x, &[crate::record::REDUCED_DIM], |m, s| crate::record::reduced_state(m, s))
+    }
+
     /// (kinetic, potential) energy, J; floats, or two (N,) arrays for a stack.
     fn energy(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
         self.pair(py, x, |m, s| {

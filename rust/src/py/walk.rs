@@ -74,6 +74,39 @@ fn record_to_dict<'py>(py: Python<'py>, rec: WalkRecord) -> PyResult<Bound<'py, 
     d.set_item("touchdown_foot", PyArray1::from_vec(py, rec.touchdowns.iter().map(|e| e.foot as i64).collect()))?;
     d.set_item("touchdown_position", array(py, rec.touchdowns.iter().flat_map(|e| e.position.as_slice().to_vec()).collect(), &[m, 3])?)?;
     d.set_item("touchdown_state", array(py, rec.touchdowns.iter().flat_map(|e| e.state.to_vec()).collect(), &[m, NX])?)?;
+    let sm = &rec.summary;
+    let summary = PyDict::new(py);
+    for (k, v) in [
+        ("settle", sm.settle),
+        ("mean_speed", sm.mean_speed),
+        ("lateral_drift_max", sm.lateral_drift_max),
+        ("step_time_mean", sm.step_time_mean),
+        ("step_length_mean", sm.step_length_mean),
+        ("cost_of_transport", sm.cost_of_transport),
+        ("thrust_impulse_per_m", sm.thrust_impulse_per_m),
+        ("stride_change_last", sm.stride_change_last),
+        ("foot_slip_max", sm.foot_slip_max),
+        ("foot_slip_mean", sm.foot_slip_mean),
+        ("peak_hip_torque", sm.peak_hip_torque),
+        ("peak_knee_torque", sm.peak_knee_torque),
+        ("peak_thrust", sm.peak_thrust),
+        ("thrust_saturated_fraction", sm.thrust_saturated_fraction),
+        ("peak_ground_force", sm.peak_ground_force),
+    ] {
+        summary.set_item(k, v)?;
+    }
+    summary.set_item("converged_at", sm.converged_at)?;
+    d.set_item("summary", summary)?;
+    let a = &rec.analysis;
+    let np_ = a.poincare_t.len();
+    d.set_item("poincare_t", array(py, a.poincare_t.clone(), &[np_])?)?;
+    d.set_item("poincare_state", array(py, a.poincare.iter().flatten().copied().collect(), &[np_, crate::record::REDUCED_DIM])?)?;
+    d.set_item("stride_change", array(py, a.stride_change.clone(), &[a.stride_change.len()])?)?;
+    d.set_item("step_slip", array(py, a.foot_slip.clone(), &[a.foot_slip.len()])?)?;
+    let ns = a.step_t.len();
+    d.set_item("step_t", array(py, a.step_t.clone(), &[ns])?)?;
+    d.set_item("step_foot", PyArray1::from_vec(py, a.step_foot.iter().map(|f| *f as i64).collect()))?;
+    d.set_item("step_position", array(py, a.step_position.iter().flat_map(|p| p.as_slice().to_vec()).collect(), &[ns, 3])?)?;
     d.set_item("status", rec.status.name())?;
     d.set_item("message", rec.message)?;
     d.set_item("t_end", rec.t_end)?;
@@ -84,7 +117,7 @@ fn record_to_dict<'py>(py: Python<'py>, rec: WalkRecord) -> PyResult<Bound<'py, 
 /// Runs the walking controller in closed loop (GIL released). Arguments are validated here;
 /// falls and blow-ups end the run with a status, they do not raise.
 #[pyfunction]
-#[pyo3(signature = (params, x0, config, duration, dt, method, pushes, record_every, terrain = None))]
+#[pyo3(signature = (params, x0, config, duration, dt, method, pushes, record_every, terrain = None, settle = 5.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_walk_raw<'py>(
     py: Python<'py>,
@@ -97,14 +130,12 @@ pub fn simulate_walk_raw<'py>(
     pushes: Option<&Bound<'py, PyAny>>,
     record_every: usize,
     terrain: Option<PyRef<'py, PyTerrain>>,
+    settle: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let model = Model::new(params.inner, terrain.map(|t| t.inner).unwrap_or_default()).py()?;
     let x = State::from_slice("x0", &fixed::<NX>(x0, "x0", &[NX])?).py()?;
     let cfg = config_from(config)?;
-    if record_every == 0 {
-        return Err(input_err("record_every", "an integer >= 1", 0));
-    }
-    let settings = WalkSettings { duration, dt, method: Method::parse(method).py()?, record_every };
+    let settings = WalkSettings { duration, dt, method: Method::parse(method).py()?, record_every, settle };
     let pushes = pushes_from(pushes)?;
     let rec = py
         .detach(|| {
