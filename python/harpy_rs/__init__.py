@@ -28,7 +28,7 @@ from ._core import (
     standing_state,
 )
 
-from .walk import ControllerConfig, WalkResult, simulate_walk
+from .walk import ControllerConfig, WalkResult, simulate_batch, simulate_walk
 
 __version__: str = _core.__version__
 
@@ -49,6 +49,7 @@ __all__ = [
     "ControllerConfig",
     "WalkResult",
     "simulate_walk",
+    "simulate_batch",
     "state",
     "__version__",
 ]

@@ -316,3 +316,55 @@ def simulate_walk(
                 ]}
     return WalkResult(**{k: raw[k] for k in _ARRAYS}, summary_data=dict(raw["summary"]), status=raw["status"], message=raw["message"], t_end=raw["t_end"],
                       steps=raw["steps"], config=cfg, params=p.to_dict(), settings=settings)
+
+
+_RUN_KEYS = {"params", "config", "speed", "thrust_fraction", "pushes", "x0", "duration", "dt", "method", "settle", "drop_height", "terrain"}
+
+
+def simulate_batch(
+    runs: Iterable[Mapping[str, Any]],
+    *,
+    threads: int | None = None,
+    records: bool = False,
+    record_every: int = 1,
+    **defaults: Any,
+) -> list[WalkResult]:
+    """Runs many closed-loop walks in parallel in the Rust core (rayon, GIL released).
+
+    Each run is a dict with any of the keys of `simulate_walk` — params, config, speed,
+    thrust_fraction, pushes, x0, duration, dt, method, settle, drop_height, terrain —
+    falling back to `defaults`, then to simulate_walk's defaults. Results come back in input
+    order, each bit-identical to the same run done alone whatever `threads` is (None: all
+    cores). A run that falls or blows up says so in its status; the batch goes on. With
+    `records=False` (default) only the summary and per-step analysis are kept, so memory stays
+    bounded; `records=True` keeps every `record_every`-th tick too. Ctrl-C stops promptly.
+    """
+    unknown = set(defaults) - _RUN_KEYS
+    if unknown:
+        raise _core.InvalidInputError(f"simulate_batch: unknown default(s) {sorted(unknown)}; expected some of {sorted(_RUN_KEYS)}")
+    specs: list[dict[str, Any]] = []
+    meta: list[tuple[dict[str, float], _core.Params, dict[str, Any]]] = []
+    for i, run in enumerate(runs):
+        bad = set(run) - _RUN_KEYS
+        if bad:
+            raise _core.InvalidInputError(f"runs[{i}]: unknown key(s) {sorted(bad)}; expected some of {sorted(_RUN_KEYS)}")
+        r = {**defaults, **run}
+        p = r.get("params") or _core.Params.default()
+        cfg = _config_dict(r.get("config"), speed=r.get("speed"), thrust_fraction=r.get("thrust_fraction"))
+        terrain = r.get("terrain")
+        x0 = r.get("x0")
+        if x0 is None:
+            x0 = _core.standing_state(p, clearance=float(r.get("drop_height", 0.02)), terrain=terrain)
+        pushes = list(r.get("pushes", ()))
+        settings = {"duration": float(r.get("duration", 10.0)), "dt": float(r.get("dt", 1e-3)),
+                    "method": r.get("method", "semi_implicit"), "settle": float(r.get("settle", 5.0)),
+                    "record_every": int(record_every) if records else 0}
+        specs.append({"params": p, "x0": x0, "config": cfg, "pushes": pushes, "terrain": terrain, **settings})
+        settings["pushes"] = [{"force": pu.force.tolist(), "point": pu.point.tolist(), "t0": pu.t0, "duration": pu.duration} for pu in pushes]
+        meta.append((cfg, p, settings))
+    raws = _core.simulate_batch_raw(specs, threads)
+    return [
+        WalkResult(**{k: raw[k] for k in _ARRAYS}, summary_data=dict(raw["summary"]), status=raw["status"], message=raw["message"],
+                   t_end=raw["t_end"], steps=raw["steps"], config=cfg, params=p.to_dict(), settings=settings)
+        for raw, (cfg, p, settings) in zip(raws, meta)
+    ]

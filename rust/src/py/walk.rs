@@ -148,3 +148,87 @@ pub fn simulate_walk_raw<'py>(
     }
     record_to_dict(py, rec)
 }
+
+fn spec_from(py: Python<'_>, i: usize, d: &Bound<'_, PyDict>) -> PyResult<crate::batch::RunSpec> {
+    let field = |name: &str| format!("runs[{i}].{name}");
+    let get = |name: &str| d.get_item(name);
+    let params: PyRef<'_, PyParams> = match get("params")? {
+        Some(p) => p.extract().map_err(|_| input_err(field("params"), "a harpy_rs.Params", "another type"))?,
+        None => Bound::new(py, PyParams { inner: crate::params::Params::harpy() })?.borrow(),
+    };
+    let terrain = match get("terrain")? {
+        Some(t) if !t.is_none() => t.extract::<PyRef<'_, PyTerrain>>().map_err(|_| input_err(field("terrain"), "a harpy_rs.Terrain", "another type"))?.inner,
+        _ => Default::default(),
+    };
+    let model = Model::new(params.inner, terrain).py()?;
+    let x0 = match get("x0")? {
+        Some(x) => State::from_slice(&field("x0"), &fixed::<NX>(&x, &field("x0"), &[NX])?).py()?,
+        None => return Err(input_err(field("x0"), "an initial state (30,)", "nothing")),
+    };
+    let config = match get("config")? {
+        Some(c) if !c.is_none() => config_from(Some(c.cast::<PyDict>().map_err(|_| input_err(field("config"), "a dict", "another type"))?))?,
+        _ => ControllerConfig::default(),
+    };
+    let num = |name: &str, default: f64| -> PyResult<f64> {
+        match get(name)? {
+            Some(v) => v.extract::<f64>().map_err(|_| input_err(field(name), "a number", "another type")),
+            None => Ok(default),
+        }
+    };
+    let method = match get("method")? {
+        Some(m) => Method::parse(&m.extract::<String>()?).py()?,
+        None => Method::SemiImplicit,
+    };
+    let record_every = match get("record_every")? {
+        Some(v) => v.extract::<usize>().map_err(|_| input_err(field("record_every"), "an integer >= 0", "another value"))?,
+        None => 0,
+    };
+    let settings = WalkSettings { duration: num("duration", 10.0)?, dt: num("dt", 1e-3)?, method, record_every, settle: num("settle", 5.0)? };
+    let pushes = pushes_from(get("pushes")?.as_ref())?;
+    Ok(crate::batch::RunSpec { model, x0, config, settings, pushes })
+}
+
+/// Runs many walks on a rayon pool with the GIL released. `runs` is a list of dicts with
+/// keys params, x0, config, duration, dt, method, pushes, settle, record_every (0: summary
+/// only), terrain. Returns one dict per run, in order; Ctrl-C stops the batch promptly.
+#[pyfunction]
+#[pyo3(signature = (runs, threads = None))]
+pub fn simulate_batch_raw<'py>(py: Python<'py>, runs: &Bound<'py, pyo3::types::PyList>, threads: Option<usize>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let mut specs = Vec::with_capacity(runs.len());
+    for (i, item) in runs.iter().enumerate() {
+        let d = item.cast::<PyDict>().map_err(|_| input_err(format!("runs[{i}]"), "a dict", "another type"))?;
+        specs.push(spec_from(py, i, d)?);
+    }
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let results = py.detach(|| {
+        std::thread::scope(|scope| {
+            let worker = scope.spawn(|| crate::batch::run_batch(&specs, threads, &stop));
+            // Signals reach only this (the caller's) thread: poll them while the pool works.
+            while !worker.is_finished() {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+                if Python::attach(|py| py.check_signals().is_err()) {
+                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+            }
+            worker.join()
+        })
+    });
+    let results = match results {
+        Ok(r) => r.py()?,
+        Err(_) => return Err(to_py(HarpyError::Numerical("a batch worker panicked".into()))),
+    };
+    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(to_py(HarpyError::Interrupted));
+    }
+    results
+        .into_iter()
+        .map(|r| match r {
+            Ok(rec) => record_to_dict(py, rec),
+            Err(e) => {
+                let d = record_to_dict(py, WalkRecord { message: e.to_string(), ..Default::default() })?;
+                d.set_item("status", "error")?;
+                Ok(d)
+            }
+        })
+        .collect()
+}

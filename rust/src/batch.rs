@@ -1,0 +1,54 @@
+//! Many closed-loop walks in parallel (rayon). Each run is independent and pure, so its result
+//! is bit-identical to the same run done alone, whatever the thread count; a run that falls
+//! or blows up reports it in its status and never stops the others. A shared stop flag ends
+//! the batch promptly (Ctrl-C): unfinished runs come back with status "interrupted".
+
+use crate::control::ControllerConfig;
+use crate::dynamics::Model;
+use crate::error::{HarpyError, Result};
+use crate::record::WalkRecord;
+use crate::sim::{Push, Status, WalkSettings, simulate_walk};
+use crate::state::State;
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// One run of a batch.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    pub model: Model,
+    pub x0: State,
+    pub config: ControllerConfig,
+    pub settings: WalkSettings,
+    pub pushes: Vec<Push>,
+}
+
+/// Runs every spec; results in input order. `threads` = None uses rayon's global pool.
+pub fn run_batch(specs: &[RunSpec], threads: Option<usize>, stop: &AtomicBool) -> Result<Vec<Result<WalkRecord>>> {
+    let work = || {
+        specs
+            .par_iter()
+            .map(|spec| {
+                if stop.load(Ordering::Relaxed) {
+                    return Ok(interrupted());
+                }
+                let mut interrupt = || stop.load(Ordering::Relaxed);
+                simulate_walk(&spec.model, &spec.x0, &spec.config, &spec.settings, &spec.pushes, &mut interrupt)
+            })
+            .collect::<Vec<_>>()
+    };
+    match threads {
+        None => Ok(work()),
+        Some(0) => Err(HarpyError::input("threads", "an integer >= 1 (or None for all cores)", 0)),
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| HarpyError::Numerical(format!("thread pool: {e}")))?;
+            Ok(pool.install(work))
+        }
+    }
+}
+
+fn interrupted() -> WalkRecord {
+    WalkRecord { status: Status::Interrupted, message: "interrupted before it started".into(), ..Default::default() }
+}
