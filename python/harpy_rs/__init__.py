@@ -29,6 +29,8 @@ from ._core import (
 )
 
 from .walk import ControllerConfig, WalkResult, simulate_batch, simulate_walk
+# The function `sweep` shadows its submodule's name: reach the rest with `from harpy_rs.sweep import ...`.
+from .sweep import SweepChangedError, SweepResult, read_sweep, sweep
 
 __version__: str = _core.__version__
 
@@ -50,6 +52,10 @@ __all__ = [
     "WalkResult",
     "simulate_walk",
     "simulate_batch",
+    "sweep",
+    "read_sweep",
+    "SweepResult",
+    "SweepChangedError",
     "state",
     "__version__",
 ]
