@@ -202,10 +202,17 @@ pub fn simulate_batch_raw<'py>(py: Python<'py>, runs: &Bound<'py, pyo3::types::P
     let stop = std::sync::atomic::AtomicBool::new(false);
     let results = py.detach(|| {
         std::thread::scope(|scope| {
-            let worker = scope.spawn(|| crate::batch::run_batch(&specs, threads, &stop));
+            // The worker says when it is done (or, by dropping `done`, that it panicked), so the
+            // batch returns as soon as it ends instead of at the next 10-ms poll.
+            let (done, finished) = std::sync::mpsc::channel::<()>();
+            let (specs, stop) = (&specs, &stop);
+            let worker = scope.spawn(move || {
+                let r = crate::batch::run_batch(specs, threads, stop);
+                let _ = done.send(());
+                r
+            });
             // Signals reach only this (the caller's) thread: poll them while the pool works.
-            while !worker.is_finished() {
-                std::thread::sleep(std::time::Duration::from_millis(10));
+            while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = finished.recv_timeout(std::time::Duration::from_millis(10)) {
                 if Python::attach(|py| py.check_signals().is_err()) {
                     stop.store(true, std::sync::atomic::Ordering::Relaxed);
                 }
