@@ -91,8 +91,8 @@ version (checked: a mismatch raises).
   On a SLURM cluster, dask-jobqueue starts the workers as batch jobs::
 
       from dask_jobqueue import SLURMCluster
-      cluster = SLURMCluster(cores=1, processes=1, memory="1GB", walltime="02:00:00")
-      cluster.scale(jobs=64)
+      cluster = SLURMCluster(queue="compute", cores=16, processes=16, memory="16GB", walltime="04:00:00")
+      cluster.scale(jobs=8)                            # 8 nodes x 16 single-threaded workers
       hr.sweep(grid, Client(cluster).get_executor(), path="big.parquet", chunk_size=32)
 
   ``path`` and its checkpoint live where the sweep is started; workers only return rows.
@@ -353,6 +353,8 @@ def _canonical_base(duration: float, perturbation: Mapping[str, float] | None, s
     if "seed" in d:
         raise _core.InvalidInputError("sweep: 'seed' as a keyword is the root of the SeedSequence; per-run seeds go in the grid: {'seed': range(n)}")
     fixed = {k: _canon(k, v) for k, v in d.items()}
+    if isinstance(params, _core.Params) and "preset" in fixed:
+        raise _core.InvalidInputError("sweep: params= (a Params) and preset= contradict each other; give one of them")
     if params is not None and not isinstance(params, _core.Params):
         if isinstance(params, Mapping):
             params = _core.Params.from_dict(dict(params), fixed.get("preset", "harpy"))
@@ -672,6 +674,7 @@ class SweepResult:
     metadata: dict[str, Any]
     executed: int = 0
     reused: int = 0
+    _plan: _Plan | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def __len__(self) -> int:
         return int(self.table.num_rows)
@@ -697,7 +700,9 @@ class SweepResult:
         m = self.metadata
         if m["version"] != _core.__version__:
             raise _core.InvalidInputError(f"walk_kwargs: the sweep was made with harpy-rs {m['version']}, this is {_core.__version__}")
-        plan = _Plan(m["grid"], m["base"])
+        if self._plan is None:
+            self._plan = _Plan(m["grid"], m["base"])
+        plan = self._plan
         if not 0 <= run_id < len(plan):
             raise _core.InvalidInputError(f"run_id: expected 0 <= run_id < {len(plan)}, got {run_id}")
         return plan.walk_kwargs(run_id)
@@ -940,26 +945,37 @@ def sweep(
     table = _merge(pa, pq, parts, schema, n)
     _write_parquet(pq, table, path)
     shutil.rmtree(parts, ignore_errors=True)
-    return SweepResult(path, table, json.loads(meta), executed=executed, reused=n - executed)
+    return SweepResult(path, table, json.loads(meta), executed=executed, reused=n - executed, _plan=plan)
 
 
 def _run_on(executor: cf.Executor, plan: _Plan, chunks: list[list[int]], threads: int, finish: Callable[[list[int], dict[str, Any]], None]) -> None:
+    """Submits every chunk, checkpoints each as it completes. If a chunk fails, the chunks not
+    started yet are cancelled, those already running are still collected and checkpointed, and
+    the first error is raised. Ctrl-C cancels what has not started and raises at once."""
     futures: dict[cf.Future[Any], list[int]] = {}
+    error: BaseException | None = None
     try:
         for ids in chunks:  # workers start on the first chunk while the others are prepared
             futures[executor.submit(_run_chunk, plan.payload(ids), threads)] = ids
         for fut in cf.as_completed(futures):
+            if fut.cancelled():
+                continue
             ids = futures[fut]
-            try:
-                out = fut.result()
-            except BaseException as e:
-                if hasattr(e, "add_note"):
-                    e.add_note(f"harpy_rs.sweep: the chunk of runs {ids[0]}..{ids[-1]} failed on its worker")
-                raise
-            finish(ids, out)
+            exc = fut.exception()
+            if exc is not None:
+                if error is None:
+                    if hasattr(exc, "add_note"):
+                        exc.add_note(f"harpy_rs.sweep: the chunk of runs {ids[0]}..{ids[-1]} failed on its worker")
+                    error = exc
+                    for other in futures:
+                        other.cancel()
+                continue
+            finish(ids, fut.result())
     finally:
         for fut in futures:
             fut.cancel()
+    if error is not None:
+        raise error
 
 
 def _merge(pa: Any, pq: Any, parts: Path, schema: Any, n: int) -> Any:
