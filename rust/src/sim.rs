@@ -240,6 +240,7 @@ impl SimulatorCore {
 
 use crate::control::{Controller, ControllerConfig};
 use crate::ground;
+use crate::dynamics::Prepared;
 use crate::record::{SummaryAccumulator, Touchdown, WalkRecord, interpolate, reduced_state};
 
 /// Settings of one closed-loop run that are not the controller's.
@@ -267,6 +268,129 @@ fn foot_gaps(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -> [
     [0, 1].map(|s| ground::penetration(&model.terrain, &(x.p + x.r * kin.legs[s].r_f)).0)
 }
 
+/// The closed loop as a value: robot state, controller, and the per-state cache. Cloning it
+/// snapshots the whole loop (the Poincaré analysis perturbs and reruns snapshots).
+#[derive(Debug, Clone)]
+pub struct ClosedLoop<'m> {
+    pub model: &'m Model,
+    pub stepper: Stepper,
+    pub ctrl: Controller,
+    pub x: State,
+    /// Kinematics and mass matrix at x, and a second buffer for the next state.
+    prep: Box<Prepared>,
+    next: Box<Prepared>,
+    gaps: [f64; 2],
+    /// Controller ticks done.
+    pub k: usize,
+    n_sub: usize,
+    pub last_ground: [Vector3<f64>; 2],
+}
+
+/// What one tick did: the controller's output, the state and kinematics at the tick's start,
+/// and the ground forces applied over it.
+#[derive(Debug, Clone)]
+pub struct TickReport {
+    pub out: crate::control::TickOutput,
+    pub x: State,
+    pub kin: crate::kinematics::Kinematics,
+    pub applied: [Vector3<f64>; 2],
+}
+
+/// A tick that could not be completed: why, when, and what the controller had decided.
+#[derive(Debug, Clone)]
+pub struct TickFailure {
+    pub status: Status,
+    pub message: String,
+    pub t: f64,
+    pub report: TickReport,
+}
+
+impl<'m> ClosedLoop<'m> {
+    pub fn new(model: &'m Model, x0: &State, cfg: &ControllerConfig, dt: f64, method: Method) -> Result<Self> {
+        let stepper = Stepper::new(method, dt)?;
+        let ratio = cfg.control_dt / dt;
+        let n_sub = ratio.round() as usize;
+        if n_sub == 0 || (ratio - n_sub as f64).abs() > 1e-9 * ratio {
+            return Err(HarpyError::input("dt", format!("a divisor of the controller period control_dt = {}", cfg.control_dt), dt));
+        }
+        let ctrl = Controller::new(*cfg, model, x0)?;
+        let prep = Box::new(model.prepare(x0)?);
+        let gaps = foot_gaps(model, x0, &prep.frame.kin);
+        Ok(ClosedLoop { model, stepper, ctrl, x: *x0, next: prep.clone(), prep, gaps, k: 0, n_sub, last_ground: [Vector3::zeros(); 2] })
+    }
+
+    /// Time of the next tick, s.
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.ctrl.cfg.control_dt
+    }
+
+    /// Kinematics at the current state.
+    pub fn kinematics(&self) -> &crate::kinematics::Kinematics {
+        &self.prep.frame.kin
+    }
+
+    /// Replaces the robot state (keeps the controller), refreshing the cache.
+    pub fn set_state(&mut self, x: &State) -> Result<()> {
+        self.x = *x;
+        self.model.prepare_into(x, &mut self.prep)?;
+        self.gaps = foot_gaps(self.model, x, &self.prep.frame.kin);
+        Ok(())
+    }
+
+    /// One controller tick and its integrator steps. Each touchdown (a foot's signed distance
+    /// crossing zero between two steps, located by interpolation) goes to `on_touchdown` with
+    /// the interpolated state.
+    pub fn tick(&mut self, pushes: &[Push], on_touchdown: &mut dyn FnMut(&Touchdown, &State)) -> std::result::Result<TickReport, TickFailure> {
+        let model = self.model;
+        let t = self.time();
+        let h = self.stepper.dt;
+        let out = self.ctrl.tick(model, &self.x, &self.prep, t, &self.last_ground);
+        let mut report = TickReport { out, x: self.x, kin: self.prep.frame.kin, applied: [Vector3::zeros(); 2] };
+        let mut buf = [BodyForce::default(); MAX_ACTIVE_PUSHES];
+        for j in 0..self.n_sub {
+            let ts = t + j as f64 * h;
+            let m = active_pushes(pushes, ts, h, &mut buf);
+            let stepped = self.stepper.step_prepared(model, &self.x, &self.prep, &report.out.inputs, None, &buf[..m]).and_then(|(x1, info)| {
+                model.prepare_into(&x1, &mut self.next).map_err(|e| crate::integrate::StepFailure::Diverged(e.to_string()))?;
+                Ok((x1, info))
+            });
+            match stepped {
+                Ok((x1, info)) => {
+                    let gaps1 = foot_gaps(model, &x1, &self.next.frame.kin);
+                    for s in 0..2 {
+                        if self.gaps[s] > 0.0 && gaps1[s] <= 0.0 {
+                            let alpha = self.gaps[s] / (self.gaps[s] - gaps1[s]);
+                            let xs = interpolate(&self.x, &x1, alpha);
+                            let pf = model.points(&xs).legs[s].foot;
+                            on_touchdown(&Touchdown { t: ts + alpha * h, foot: s, position: pf, state: xs.to_array() }, &xs);
+                        }
+                    }
+                    self.gaps = gaps1;
+                    self.x = x1;
+                    std::mem::swap(&mut self.prep, &mut self.next);
+                    report.applied = info.ground;
+                }
+                Err(fail) => {
+                    let status = match fail {
+                        crate::integrate::StepFailure::Diverged(_) => Status::Diverged,
+                        crate::integrate::StepFailure::StepTooLarge { .. } => Status::StepTooLarge,
+                    };
+                    report.applied = self.last_ground;
+                    return Err(TickFailure { status, message: format!("t = {ts:.6} s: {}", fail.message(self.stepper.method, h)), t: ts, report });
+                }
+            }
+        }
+        self.last_ground = report.applied;
+        self.k += 1;
+        Ok(report)
+    }
+
+    /// The controller's fall test at the current state.
+    pub fn fallen(&self) -> Option<String> {
+        self.ctrl.fallen(self.model, &self.x, &self.prep)
+    }
+}
+
 /// Runs the walking controller in closed loop from x0. Never fails on a fall or a blow-up:
 /// those end the run with their status and the last good state recorded.
 pub fn simulate_walk(
@@ -277,19 +401,16 @@ pub fn simulate_walk(
     pushes: &[Push],
     interrupt: &mut dyn FnMut() -> bool,
 ) -> Result<WalkRecord> {
-    let stepper = Stepper::new(settings.method, settings.dt)?;
     if !(settings.duration.is_finite() && settings.duration >= 0.0) {
         return Err(HarpyError::input("duration", "a finite duration >= 0 s", settings.duration));
     }
-    let ratio = cfg.control_dt / settings.dt;
-    let n_sub = ratio.round() as usize;
-    if n_sub == 0 || (ratio - n_sub as f64).abs() > 1e-9 * ratio {
-        return Err(HarpyError::input("dt", format!("a divisor of the controller period control_dt = {}", cfg.control_dt), settings.dt));
+    if !(settings.settle.is_finite() && settings.settle >= 0.0) {
+        return Err(HarpyError::input("settle", "a finite time >= 0 s", settings.settle));
     }
     for (i, p) in pushes.iter().enumerate() {
         p.validate(&format!("pushes[{i}]"))?;
     }
-    let mut ctrl = Controller::new(*cfg, model, x0)?;
+    let mut lp = ClosedLoop::new(model, x0, cfg, settings.dt, settings.method)?;
     let n_ticks = (settings.duration / cfg.control_dt).round() as usize;
     let keep = settings.record_every > 0;
     let rec_every = settings.record_every.max(1);
@@ -299,23 +420,13 @@ pub fn simulate_walk(
         rec.t.reserve(cap);
         rec.x.reserve(cap * NX);
     }
-    if !(settings.settle.is_finite() && settings.settle >= 0.0) {
-        return Err(HarpyError::input("settle", "a finite time >= 0 s", settings.settle));
-    }
     let mut acc = SummaryAccumulator::new(settings.settle, settings.duration);
-    let mut x = *x0;
-    let mut last_ground = [Vector3::zeros(); 2];
-    let mut buf = [BodyForce::default(); MAX_ACTIVE_PUSHES];
-    // Two buffers for the per-state kinematics and mass matrix, swapped each step.
-    let mut prep = Box::new(model.prepare(&x)?);
-    let mut next = prep.clone();
-    let mut gaps = foot_gaps(model, &x, &prep.frame.kin);
-    let h = settings.dt;
-    let record = |rec: &mut WalkRecord, t: f64, x: &State, kin: &crate::kinematics::Kinematics, out: &crate::control::TickOutput, g: &[Vector3<f64>; 2]| {
+    let record = |rec: &mut WalkRecord, t: f64, r: &TickReport, knee: &[f64; 2], feet: &[Vector3<f64>; 2]| {
+        let out = &r.out;
         rec.t.push(t);
-        rec.x.extend_from_slice(&x.to_array());
+        rec.x.extend_from_slice(&r.x.to_array());
         rec.u_joint.extend_from_slice(&out.inputs.joint);
-        rec.knee_torque.extend_from_slice(&model.knee_torques_from(x, kin, g));
+        rec.knee_torque.extend_from_slice(knee);
         for f in out.thrust.forces.iter() {
             rec.u_thrust.extend_from_slice(f.as_slice());
         }
@@ -323,11 +434,10 @@ pub fn simulate_walk(
             rec.thrust_requested.extend_from_slice(f.as_slice());
         }
         rec.thrust_saturated.push(out.thrust.saturated);
-        for f in g.iter() {
+        for f in r.applied.iter() {
             rec.u_ground.extend_from_slice(f.as_slice());
         }
-        let feet = [x.p + x.r * kin.legs[0].r_f, x.p + x.r * kin.legs[1].r_f];
-        match crate::rom::cop(&feet, g) {
+        match crate::rom::cop(feet, &r.applied) {
             Some(c) => {
                 rec.cop.extend_from_slice(c.as_slice());
                 rec.cop_valid.push(true);
@@ -344,72 +454,42 @@ pub fn simulate_walk(
         rec.phase.push(out.phase.code());
         rec.progress.push(out.phase.progress(t, cfg.step_time));
     };
-    let mut t = 0.0;
-    'ticks: for k in 0..n_ticks {
+    for k in 0..n_ticks {
+        let t = lp.time();
         if k % (INTERRUPT_EVERY / 4) == INTERRUPT_EVERY / 4 - 1 && interrupt() {
             rec.status = Status::Interrupted;
             rec.message = format!("interrupted at t = {t:.3} s");
             break;
         }
-        t = k as f64 * cfg.control_dt;
-        let out = ctrl.tick(model, &x, &prep, t, &last_ground);
-        let mut applied = [Vector3::zeros(); 2];
-        let x_tick = x;
-        let kin_tick = prep.frame.kin;
-        for j in 0..n_sub {
-            let ts = t + j as f64 * h;
-            let m = active_pushes(pushes, ts, h, &mut buf);
-            let stepped = stepper.step_prepared(model, &x, &prep, &out.inputs, None, &buf[..m]).and_then(|(x1, info)| {
-                model.prepare_into(&x1, &mut next).map_err(|e| crate::integrate::StepFailure::Diverged(e.to_string()))?;
-                Ok((x1, info))
-            });
-            match stepped {
-                Ok((x1, info)) => {
-                    let gaps1 = foot_gaps(model, &x1, &next.frame.kin);
-                    for s in 0..2 {
-                        if gaps[s] > 0.0 && gaps1[s] <= 0.0 {
-                            let alpha = gaps[s] / (gaps[s] - gaps1[s]);
-                            let xs = interpolate(&x, &x1, alpha);
-                            let pf = model.points(&xs).legs[s].foot;
-                            let td = Touchdown { t: ts + alpha * h, foot: s, position: pf, state: xs.to_array() };
-                            acc.touchdown(&td, reduced_state(model, &xs));
-                            rec.touchdowns.push(td);
-                        }
-                    }
-                    gaps = gaps1;
-                    x = x1;
-                    std::mem::swap(&mut prep, &mut next);
-                    applied = info.ground;
-                }
-                Err(fail) => {
-                    rec.status = match fail {
-                        crate::integrate::StepFailure::Diverged(_) => Status::Diverged,
-                        crate::integrate::StepFailure::StepTooLarge { .. } => Status::StepTooLarge,
-                    };
-                    rec.message = format!("t = {ts:.6} s: {}", fail.message(settings.method, h));
-                    if keep && k % rec_every == 0 {
-                        record(&mut rec, t, &x_tick, &kin_tick, &out, &last_ground);
-                    }
-                    rec.t_end = ts;
-                    break 'ticks;
-                }
-            }
-        }
+        let mut on_td = |td: &Touchdown, xs: &State| {
+            acc.touchdown(td, reduced_state(model, xs));
+            rec.touchdowns.push(*td);
+        };
+        let (report, failure) = match lp.tick(pushes, &mut on_td) {
+            Ok(r) => (r, None),
+            Err(f) => (f.report.clone(), Some(f)),
+        };
+        let knee = model.knee_torques_from(&report.x, &report.kin, &report.applied);
+        let feet = [report.x.p + report.x.r * report.kin.legs[0].r_f, report.x.p + report.x.r * report.kin.legs[1].r_f];
         if keep && k % rec_every == 0 {
-            record(&mut rec, t, &x_tick, &kin_tick, &out, &applied);
+            record(&mut rec, t, &report, &knee, &feet);
         }
-        let (com_tick, _) = model.com_from(&x_tick, &kin_tick);
-        let feet_tick = [x_tick.p + x_tick.r * kin_tick.legs[0].r_f, x_tick.p + x_tick.r * kin_tick.legs[1].r_f];
-        acc.tick(t, cfg.control_dt, &x_tick, &com_tick, &out, &applied, &model.knee_torques_from(&x_tick, &kin_tick, &applied), &feet_tick);
-        last_ground = applied;
-        rec.t_end = t + cfg.control_dt;
-        if let Some(why) = ctrl.fallen(model, &x, &prep) {
+        if let Some(f) = failure {
+            rec.status = f.status;
+            rec.message = f.message;
+            rec.t_end = f.t;
+            break;
+        }
+        let (com, _) = model.com_from(&report.x, &report.kin);
+        acc.tick(t, cfg.control_dt, &report.x, &com, &report.out, &report.applied, &knee, &feet);
+        rec.t_end = lp.time();
+        if let Some(why) = lp.fallen() {
             rec.status = Status::Fallen;
             rec.message = format!("fell at t = {:.3} s: {why}", rec.t_end);
             break;
         }
     }
-    rec.steps = ctrl.steps;
+    rec.steps = lp.ctrl.steps;
     let (summary, analysis) = acc.finish(model.params.total_mass() * model.params.g);
     rec.summary = summary;
     rec.analysis = analysis;
