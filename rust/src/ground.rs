@@ -130,17 +130,19 @@ pub fn implicit_contact(
         let mut rhs = [0.0; MAX_ROWS];
         for i in 0..n {
             let foot = &feet[i / 3];
-            let ln = lam[3 * (i / 3)].max(0.0);
             let mu = if i % 3 == 0 { 0.0 } else { foot.mu[i % 3 - 1] };
             // Sliding rows are linear in the normal force too (λ_t ± μ λ_n + μ_v u = 0), so it
-            // enters as an unknown; a sticking row uses the last iterate's λ_n, to which it is
-            // insensitive (its slip is below ε whatever λ_n).
+            // enters as an unknown. A sticking row's slope μ λ_n/ε uses the normal spring force
+            // at the start of the step: the slip stays below ε whatever that slope, and with
+            // fixed coefficients every piece is linear, so the iteration ends exactly when the
+            // pieces are consistent (no tolerance: the step is a smooth function of the state
+            // within a piece, which the Poincaré analysis's finite differences rely on).
             let (a, b, c, coupling) = match pieces[i] {
                 Piece::Compress => (p.k_gd, 1.0, foot.spring, 0.0),
                 Piece::Rebound => (0.0, 1.0, foot.spring, 0.0),
                 // Frictionless exact-sign row: no stick constraint, only the viscous term.
-                Piece::Stick if eps == 0.0 && mu * ln <= 0.0 => (p.mu_v, 1.0, 0.0, 0.0),
-                Piece::Stick => (mu * ln + p.mu_v * eps, eps, 0.0, 0.0),
+                Piece::Stick if eps == 0.0 && mu * foot.spring <= 0.0 => (p.mu_v, 1.0, 0.0, 0.0),
+                Piece::Stick => (mu * foot.spring + p.mu_v * eps, eps, 0.0, 0.0),
                 Piece::SlidePos => (p.mu_v, 1.0, 0.0, mu),
                 Piece::SlideNeg => (p.mu_v, 1.0, 0.0, -mu),
             };
@@ -182,11 +184,8 @@ pub fn implicit_contact(
                 changed = true;
             }
         }
-        // Sticking rows used the last iterate's normal force; their slip depends on it only
-        // through ε/(μ λ_n) ≪ h G, so a relative change below 1e-6 leaves them converged.
-        let normal_moved = (0..n).any(|i| pieces[i] == Piece::Stick && (new_lam[3 * (i / 3)] - lam[3 * (i / 3)]).abs() > 1e-6 * (1.0 + lam[3 * (i / 3)].abs()));
         lam = new_lam;
-        if !changed && !normal_moved {
+        if !changed {
             return (lam, iters);
         }
         if iters >= MAX_ITER {

@@ -12,6 +12,7 @@ pub mod ground;
 pub mod integrate;
 pub mod kinematics;
 pub mod params;
+pub mod poincare;
 pub mod pose;
 pub mod record;
 pub mod rom;

@@ -26,9 +26,10 @@ pub fn foot_and_jacobian(geo: &Geometry, side: usize, q: &[f64; 3]) -> (Vector3<
     (r_f, j)
 }
 
-/// Foot-position tolerance of the solver, m: 0.1 µm, far below what the joint PD tracks, and
-/// reached in one or two Newton steps from the last tick's solution.
-pub const TOL: f64 = 1e-7;
+/// Foot-position tolerance of the solver, m. Converged to near round-off so that the joint
+/// references do not depend on the warm start (the Poincaré analysis differentiates the closed
+/// loop); from the last tick's predicted solution one Newton step gets there.
+pub const TOL: f64 = 1e-11;
 
 #[derive(Debug, Clone, Copy)]
 pub struct IkSolution {
@@ -46,9 +47,11 @@ pub fn solve(geo: &Geometry, side: usize, target: &Vector3<f64>, q0: &[f64; 3]) 
     let mut q = *q0;
     q[2] = q[2].clamp(KNEE_MIN, KNEE_MAX);
     let (mut r, mut j) = foot_and_jacobian(geo, side, &q);
-    for _ in 0..12 {
+    for it in 0..12 {
         let e = target - r;
-        if e.norm() < TOL {
+        // Always one Newton step from the warm start (then the result is a smooth function of
+        // the target, not of a stopping test), more only if that did not converge.
+        if it > 0 && e.norm() < TOL {
             break;
         }
         let jt = j.transpose();

@@ -243,6 +243,9 @@ macro_rules! config_fields {
 
 config_fields!(speed, thrust_fraction, step_time, step_width, z0, swing_height, touchdown_speed, min_swing_fraction, max_swing_fraction, double_support, settle_time, thrust_ramp, height_omega, control_dt, stance_kp, stance_kd, swing_kp, swing_kd, knee_kp, knee_kd, stance_knee_kp, stance_knee_kd, roll_kp, roll_kd, yaw_kp, yaw_kd, speed_ki, lateral_kp, placement_gain, max_step, min_width, max_width, first_step_fraction, fall_height_fraction, fall_tilt);
 
+/// Number of controller-memory coordinates in the Poincaré section (`Controller::memory`).
+pub const MEMORY_DIM: usize = 6;
+
 /// What one controller tick decided, for the recording.
 #[derive(Debug, Clone, Copy)]
 pub struct TickOutput {
@@ -529,6 +532,27 @@ impl Controller {
         let y_mid = 0.5 * (com.y + c0.y);
         self.correction.y = (cfg.lateral_kp * (y_mid - self.y_ref)).clamp(-0.05, 0.05);
         self.steps += 1;
+    }
+
+    /// The controller's memory that shapes the coming strides, as coordinates relative to the
+    /// CoM c at time t (for the Poincaré section): [step-length correction, lateral
+    /// correction, c_x − c_x(step start), t − t(step start), c_y(step start) − y_ref,
+    /// c_y − y_ref]. The last makes y non-neutral: the lateral term pulls the gait back.
+    pub fn memory(&self, t: f64, c: &Vector3<f64>) -> [f64; MEMORY_DIM] {
+        let (t0, c0) = self.step_start;
+        [self.correction.x, self.correction.y, c.x - c0.x, t - t0, c0.y - self.y_ref, c.y - self.y_ref]
+    }
+
+    /// Moves memory coordinate `j` (as listed in `memory`) by `d`.
+    pub fn perturb_memory(&mut self, j: usize, d: f64) {
+        match j {
+            0 => self.correction.x += d,
+            1 => self.correction.y += d,
+            2 => self.step_start.1.x -= d,
+            3 => self.step_start.0 -= d,
+            4 => self.step_start.1.y += d,
+            _ => self.y_ref -= d,
+        }
     }
 
     /// Fall test: CoM below `fall_height_fraction` z0 or tilt beyond `fall_tilt`.

@@ -52,6 +52,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(walk::simulate_walk_raw, m)?)?;
     m.add_function(wrap_pyfunction!(walk::controller_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(walk::simulate_batch_raw, m)?)?;
+    m.add_function(wrap_pyfunction!(walk::limit_cycle_raw, m)?)?;
     m.add("STATE_LAYOUT", state_layout(m.py())?)?;
     m.add("STATE_SIZE", crate::state::NX)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -232,3 +232,75 @@ pub fn simulate_batch_raw<'py>(py: Python<'py>, runs: &Bound<'py, pyo3::types::P
         })
         .collect()
 }
+
+/// Limit cycle of the walk: settles `settle_strides` strides from x0 with `config`, then for
+/// each config of `continuation` (in order; none: just `config`) Newton's method for the fixed
+/// point of the return map and its linearisation (see rust/src/poincare.rs).
+#[pyfunction]
+#[pyo3(signature = (params, x0, config, dt, method, settle_strides, eps, newton_steps, tol, continuation, check_factor = 4.0, terrain = None))]
+#[allow(clippy::too_many_arguments)]
+pub fn limit_cycle_raw<'py>(
+    py: Python<'py>,
+    params: PyRef<'py, PyParams>,
+    x0: &Bound<'py, PyAny>,
+    config: Option<&Bound<'py, PyDict>>,
+    dt: f64,
+    method: &str,
+    settle_strides: usize,
+    eps: f64,
+    newton_steps: usize,
+    tol: f64,
+    continuation: Vec<Bound<'py, PyDict>>,
+    check_factor: f64,
+    terrain: Option<PyRef<'py, PyTerrain>>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    use crate::poincare::{self, SECTION_DIM};
+    let model = Model::new(params.inner, terrain.map(|t| t.inner).unwrap_or_default()).py()?;
+    let x = State::from_slice("x0", &fixed::<NX>(x0, "x0", &[NX])?).py()?;
+    let cfg = config_from(config)?;
+    let steps: Vec<ControllerConfig> = if continuation.is_empty() { vec![cfg] } else { continuation.iter().map(|d| config_from(Some(d))).collect::<PyResult<_>>()? };
+    if !(eps.is_finite() && eps > 0.0) {
+        return Err(input_err("eps", "a finite step > 0", eps));
+    }
+    let method = Method::parse(method).py()?;
+    let results = py.detach(|| -> crate::error::Result<Vec<_>> {
+        let lp = crate::sim::ClosedLoop::new(&model, &x, &cfg, dt, method)?;
+        let (mut snap, history) = poincare::settle(lp, settle_strides, 3)?;
+        let mut out = Vec::new();
+        for (i, c) in steps.iter().enumerate() {
+            snap.ctrl.cfg = *c;
+            let (delta, residuals, lin) = poincare::newton(&snap, eps, newton_steps, tol, true)?;
+            // The same linearisation with a larger step, to show the differences have converged.
+            let check = poincare::linearise(&snap, &delta, eps * check_factor)?;
+            let (_, _, ticks) = poincare::evaluate(&snap, &delta)?;
+            poincare::perturb(&mut snap, &delta)?;
+            // The next continuation step starts from the fixed point just found.
+            out.push((i, delta, residuals, lin, check, ticks, if i == 0 { history.clone() } else { vec![] }));
+        }
+        Ok(out)
+    });
+    let results = results.py()?;
+    let n = SECTION_DIM;
+    let mut dicts = Vec::new();
+    for (_i, _delta, residuals, lin, check, ticks, history) in results {
+        let d = PyDict::new(py);
+        let eig = lin.jacobian.complex_eigenvalues();
+        let eig_c = check.jacobian.complex_eigenvalues();
+        d.set_item("names", crate::poincare::section_names())?;
+        d.set_item("fixed_point", array(py, lin.z0.to_vec(), &[n])?)?;
+        d.set_item("image", array(py, lin.z1.to_vec(), &[n])?)?;
+        d.set_item("jacobian", array(py, lin.jacobian.transpose().iter().copied().collect(), &[n, n])?)?;
+        d.set_item("multipliers_re", array(py, eig.iter().map(|c| c.re).collect(), &[n])?)?;
+        d.set_item("multipliers_im", array(py, eig.iter().map(|c| c.im).collect(), &[n])?)?;
+        d.set_item("check_re", array(py, eig_c.iter().map(|c| c.re).collect(), &[n])?)?;
+        d.set_item("check_im", array(py, eig_c.iter().map(|c| c.im).collect(), &[n])?)?;
+        d.set_item("residuals", residuals)?;
+        d.set_item("rank", lin.rank)?;
+        d.set_item("tick_crossings", lin.tick_crossings)?;
+        d.set_item("period_ticks", ticks[1] - ticks[0])?;
+        d.set_item("history_t", array(py, history.iter().map(|c| c.t).collect(), &[history.len()])?)?;
+        d.set_item("history_z", array(py, history.iter().flat_map(|c| c.z.to_vec()).collect(), &[history.len(), n])?)?;
+        dicts.push(d);
+    }
+    Ok(dicts)
+}
