@@ -20,7 +20,7 @@ from ._io import atomic_open  # noqa: E402
 if TYPE_CHECKING:
     from .walk import WalkResult
 
-__all__ = ["walk_figures", "save_figure"]
+__all__ = ["walk_figures", "save_figure", "floquet_figure"]
 
 _LEG = ("left", "right")
 
@@ -208,3 +208,35 @@ def walk_figures(result: WalkResult, outdir: str | os.PathLike[str]) -> list[Pat
         "convergence.png": _convergence(result),
     }
     return [save_figure(fig, out / name) for name, fig in figs.items()]
+
+
+def floquet_figure(cycle: Any, path: str | os.PathLike[str] | None = None) -> Any:
+    """Multipliers of a LimitCycle in the unit circle, and the stride-to-stride convergence
+    while settling with the rate the spectral radius predicts. Saved to `path` if given."""
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.8))
+    th = np.linspace(0, 2 * np.pi, 400)
+    a.plot(np.cos(th), np.sin(th), "k-", lw=0.8)
+    m = cycle.multipliers
+    a.plot(m.real, m.imag, "o", color="tab:red" if not cycle.stable else "tab:blue", label=f"multipliers (ρ = {cycle.spectral_radius:.3f})")
+    a.set_aspect("equal")
+    a.set_xlim(-1.3, 1.3)
+    a.set_ylim(-1.3, 1.3)
+    a.axhline(0, color="0.7", lw=0.5)
+    a.axvline(0, color="0.7", lw=0.5)
+    a.set_xlabel("Re λ")
+    a.set_ylabel("Im λ")
+    a.set_title("Floquet multipliers of the return map at left touchdown")
+    a.legend(fontsize=8, loc="lower left")
+    t, d = cycle.stride_changes()
+    if len(t):
+        b.semilogy(t, d, "o-", label="|z_{k+1} − z_k|∞")
+        k = np.arange(len(d))
+        b.semilogy(t, d[-1] * cycle.spectral_radius ** (k - k[-1]), "k--", lw=0.8, label="ρᵏ")
+    b.set_xlabel("left touchdown time (s)")
+    b.set_ylabel("stride-to-stride change (SI)")
+    b.set_title("Convergence to the limit cycle")
+    b.grid(alpha=0.3, which="both")
+    b.legend(fontsize=8)
+    if path is not None:
+        save_figure(fig, path)
+    return fig
