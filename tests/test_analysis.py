@@ -54,14 +54,14 @@ def test_fixed_point_matches_the_walk(default_cycle: analysis.LimitCycle) -> Non
 def test_under_stepping_destabilises_the_gait() -> None:
     # Placing the foot short of the capture point: the orbit persists but turns unstable,
     # found by continuation (a forward simulation cannot settle on it).
-    gains = [0.96, 0.92, 0.88, 0.86, 0.85, 0.84, 0.83, 0.82]
+    gains = [0.96, 0.92, 0.88, 0.86, 0.84, 0.82, 0.81, 0.80, 0.79]
     lc = analysis.limit_cycle(continuation=[hr.ControllerConfig(placement_gain=g) for g in gains])
     radii = [b["spectral_radius"] for b in lc.branch]
     assert radii[0] < 1.0 and not lc.stable and lc.spectral_radius > 1.0
     assert all(b < a + 0.05 for a, b in zip(radii[1:], radii[:-1]))  # grows as the gain drops
     assert lc.residual < 1e-5
     # And indeed the robot does not keep walking at that gain.
-    assert hr.simulate_walk(duration=15.0, config=hr.ControllerConfig(placement_gain=0.82)).status != "ok"
+    assert hr.simulate_walk(duration=15.0, config=hr.ControllerConfig(placement_gain=0.79)).status != "ok"
 
 
 def test_floquet_figure_is_written(tmp_path, default_cycle: analysis.LimitCycle) -> None:

@@ -41,8 +41,10 @@ class ControllerConfig:
     step_width: float = _d("step_width")  #: lateral distance between the feet, m
     z0: float = _d("z0")  #: pendulum height (whole-robot CoM above ground), m
     swing_height: float = _d("swing_height")  #: swing-foot clearance, m
-    touchdown_speed: float = _d("touchdown_speed")  #: descent after the step time, m/s
+    touchdown_speed: float = _d("touchdown_speed")  #: descent at and after the step time, m/s
+    touchdown_depth: float = _d("touchdown_depth")  #: swing target below the ground, m
     min_swing_fraction: float = _d("min_swing_fraction")
+    touchdown_force: float = _d("touchdown_force")  #: N
     max_swing_fraction: float = _d("max_swing_fraction")
     double_support: float = _d("double_support")  #: s
     settle_time: float = _d("settle_time")  #: standing after landing, s
@@ -64,6 +66,8 @@ class ControllerConfig:
     speed_ki: float = _d("speed_ki")
     lateral_kp: float = _d("lateral_kp")
     placement_gain: float = _d("placement_gain")  #: 1 = the capture-point law
+    thrust_tilt_gain: float = _d("thrust_tilt_gain")  #: rad per m of capture-point error (0: vertical thrust)
+    thrust_tilt_max: float = _d("thrust_tilt_max")  #: rad
     max_step: float = _d("max_step")  #: m
     min_width: float = _d("min_width")  #: m
     max_width: float = _d("max_width")  #: m

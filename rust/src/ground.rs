@@ -122,6 +122,12 @@ pub fn implicit_contact(
             pieces[3 * i + k] = if u > eps { Piece::SlidePos } else if u < -eps { Piece::SlideNeg } else { Piece::Stick };
         }
     }
+    // Each foot's normal force from its own law alone: λ = s − c min(u, 0), u = u_free + h G_nn λ.
+    let mut normal_ref = [0.0; 2];
+    for (k, f) in feet.iter().enumerate() {
+        let (u0, gnn) = (u_free[3 * k], g[(3 * k, 3 * k)]);
+        normal_ref[k] = if u0 + h * gnn * f.spring < 0.0 { (f.spring - p.k_gd * u0) / (1.0 + p.k_gd * h * gnn) } else { f.spring };
+    }
     let mut iters = 0;
     loop {
         iters += 1;
@@ -132,17 +138,19 @@ pub fn implicit_contact(
             let foot = &feet[i / 3];
             let mu = if i % 3 == 0 { 0.0 } else { foot.mu[i % 3 - 1] };
             // Sliding rows are linear in the normal force too (λ_t ± μ λ_n + μ_v u = 0), so it
-            // enters as an unknown. A sticking row's slope μ λ_n/ε uses the normal spring force
-            // at the start of the step: the slip stays below ε whatever that slope, and with
-            // fixed coefficients every piece is linear, so the iteration ends exactly when the
-            // pieces are consistent (no tolerance: the step is a smooth function of the state
-            // within a piece, which the Poincaré analysis's finite differences rely on).
+            // enters as an unknown. A sticking row's slope μ λ_n/ε uses an estimate of the
+            // normal force fixed before the iteration (the foot's own normal law with its
+            // Delassus diagonal, damper included: at touchdown the damper carries most of the
+            // load): the slip stays below ε whatever the slope, and with fixed coefficients every
+            // piece is linear, so the iteration ends exactly when the pieces are consistent (no
+            // tolerance: the step is a smooth function of the state within a piece, which the
+            // Poincaré analysis's finite differences rely on).
             let (a, b, c, coupling) = match pieces[i] {
                 Piece::Compress => (p.k_gd, 1.0, foot.spring, 0.0),
                 Piece::Rebound => (0.0, 1.0, foot.spring, 0.0),
                 // Frictionless exact-sign row: no stick constraint, only the viscous term.
-                Piece::Stick if eps == 0.0 && mu * foot.spring <= 0.0 => (p.mu_v, 1.0, 0.0, 0.0),
-                Piece::Stick => (mu * foot.spring + p.mu_v * eps, eps, 0.0, 0.0),
+                Piece::Stick if eps == 0.0 && mu * normal_ref[i / 3] <= 0.0 => (p.mu_v, 1.0, 0.0, 0.0),
+                Piece::Stick => (mu * normal_ref[i / 3] + p.mu_v * eps, eps, 0.0, 0.0),
                 Piece::SlidePos => (p.mu_v, 1.0, 0.0, mu),
                 Piece::SlideNeg => (p.mu_v, 1.0, 0.0, -mu),
             };

@@ -34,11 +34,20 @@ pub struct ControllerConfig {
     pub z0: f64,
     /// Swing-foot clearance at mid-swing, m.
     pub swing_height: f64,
-    /// The swing foot arrives over its target at the nominal step time moving down at this
+    /// The swing foot arrives at its target at the nominal step time moving down at this
     /// speed, and keeps descending at it until it touches (a soft touchdown), m/s.
     pub touchdown_speed: f64,
+    /// Depth of the swing target below the ground, m (0: on it; the foot then touches just after
+    /// the step time at the touchdown speed). With min_swing_fraction = 1 and a few mm here the
+    /// foot lands before the step time and every step ends exactly on its tick; that locks the
+    /// sampled loop to a whole number of ticks per stride but drags the landing foot a few mm
+    /// (measured: 2.9 mm slip per step), so the default lands softly and switches on touchdown.
+    pub touchdown_depth: f64,
     /// Touchdown ends a step only after this fraction of step_time.
     pub min_swing_fraction: f64,
+    /// The swing foot counts as down once its normal force exceeds this, N (a grazing or
+    /// bouncing contact does not hand it the robot's weight).
+    pub touchdown_force: f64,
     /// Guard: the step ends at this fraction of step_time even without touchdown.
     pub max_swing_fraction: f64,
     /// Double-support time after each touchdown, s (0: none).
@@ -81,6 +90,12 @@ pub struct ControllerConfig {
     pub lateral_kp: f64,
     /// Scale on the capture-point placement (1 = the law; < 1 deliberately under-steps).
     pub placement_gain: f64,
+    /// Tilted-thrust recovery (0: thrust stays vertical, θ_T = 0, as in the seed): the lift
+    /// tilts against the capture point's error from its nominal course by this many rad per m
+    /// of error, up to `thrust_tilt_max`; the tilt's horizontal force a_t moves the pendulum's
+    /// equilibrium and shortens the step the capture point asks for.
+    pub thrust_tilt_gain: f64,
+    pub thrust_tilt_max: f64,
     /// Largest fore-aft distance of a foot target from the stance foot, m.
     pub max_step: f64,
     /// Lateral distance of a foot target from the stance foot, m: at least `min_width` (the
@@ -111,7 +126,9 @@ impl Default for ControllerConfig {
             z0: 0.50,
             swing_height: 0.05,
             touchdown_speed: 0.15,
+            touchdown_depth: 0.0,
             min_swing_fraction: 0.6,
+            touchdown_force: 5.0,
             max_swing_fraction: 1.4,
             double_support: 0.0,
             settle_time: 0.15,
@@ -134,6 +151,8 @@ impl Default for ControllerConfig {
             speed_ki: 0.3,
             lateral_kp: 0.05,
             placement_gain: 1.0,
+            thrust_tilt_gain: 0.0,
+            thrust_tilt_max: 0.35,
             max_step: 0.3,
             min_width: 0.08,
             max_width: 0.3,
@@ -167,6 +186,8 @@ impl ControllerConfig {
             ("thrust_fraction", self.thrust_fraction),
             ("swing_height", self.swing_height),
             ("touchdown_speed", self.touchdown_speed),
+            ("touchdown_depth", self.touchdown_depth),
+            ("touchdown_force", self.touchdown_force),
             ("double_support", self.double_support),
             ("settle_time", self.settle_time),
             ("thrust_ramp", self.thrust_ramp),
@@ -186,6 +207,8 @@ impl ControllerConfig {
             ("speed_ki", self.speed_ki),
             ("lateral_kp", self.lateral_kp),
             ("placement_gain", self.placement_gain),
+            ("thrust_tilt_gain", self.thrust_tilt_gain),
+            ("thrust_tilt_max", self.thrust_tilt_max),
             ("fall_height_fraction", self.fall_height_fraction),
         ];
         for (name, v) in non_negative {
@@ -241,7 +264,7 @@ macro_rules! config_fields {
     };
 }
 
-config_fields!(speed, thrust_fraction, step_time, step_width, z0, swing_height, touchdown_speed, min_swing_fraction, max_swing_fraction, double_support, settle_time, thrust_ramp, height_omega, control_dt, stance_kp, stance_kd, swing_kp, swing_kd, knee_kp, knee_kd, stance_knee_kp, stance_knee_kd, roll_kp, roll_kd, yaw_kp, yaw_kd, speed_ki, lateral_kp, placement_gain, max_step, min_width, max_width, first_step_fraction, fall_height_fraction, fall_tilt);
+config_fields!(speed, thrust_fraction, step_time, step_width, z0, swing_height, touchdown_speed, touchdown_depth, min_swing_fraction, touchdown_force, max_swing_fraction, double_support, settle_time, thrust_ramp, height_omega, control_dt, stance_kp, stance_kd, swing_kp, swing_kd, knee_kp, knee_kd, stance_knee_kp, stance_knee_kd, roll_kp, roll_kd, yaw_kp, yaw_kd, speed_ki, lateral_kp, placement_gain, thrust_tilt_gain, thrust_tilt_max, max_step, min_width, max_width, first_step_fraction, fall_height_fraction, fall_tilt);
 
 /// Number of controller-memory coordinates in the Poincaré section (`Controller::memory`).
 pub const MEMORY_DIM: usize = 6;
@@ -363,14 +386,16 @@ impl Controller {
         let lift = ramp * cfg.thrust_fraction * mass * p.g;
         let roll_cmd = -(cfg.roll_kp * roll + cfg.roll_kd * w_world.x);
         let yaw_cmd = -(cfg.yaw_kp * yaw + cfg.yaw_kd * w_world.z);
-        let alloc = thrust::allocate(lift, roll_cmd, yaw_cmd, p.lt.y.abs(), p.thrust_max);
+        let tilt = self.thrust_tilt(model, &c, &cv, &feet, t, lift);
+        let alloc = thrust::allocate(lift, [tilt.x, tilt.y], roll_cmd, yaw_cmd, p.lt.y.abs(), p.thrust_max);
         let lift_now = alloc.forces[0].z + alloc.forces[1].z;
+        let a_t = Vector2::new(alloc.forces[0].x + alloc.forces[1].x, alloc.forces[0].y + alloc.forces[1].y) / mass;
         let omega = placement::omega(p.g, lift_now, mass, cfg.z0).unwrap_or(f64::MIN_POSITIVE);
         // CoP bias from the buoyancy's moment about the CoM (L̇ ≈ 0): pivot shift (M_y, −M_x)/F_z.
-        // Only the nominal, equally split lift counts: the roll/yaw corrections are meant to
+        // Only the nominal, equally split thrust counts: the roll/yaw corrections are meant to
         // turn the body, not to be balanced by the ground.
         let thr = model.thruster_points(x);
-        let buoyancy = Vector3::new(0.0, 0.0, 0.5 * lift_now);
+        let buoyancy = Vector3::new(0.5 * tilt.x, 0.5 * tilt.y, 0.5 * lift_now);
         let m_t: Vector3<f64> = (0..2).map(|i| (thr[i] - c).cross(&buoyancy)).sum();
         let f_z = (mass * p.g - lift_now).max(1e-9);
         let bias = Vector2::new(m_t.y / f_z, -m_t.x / f_z);
@@ -386,8 +411,11 @@ impl Controller {
                 let swing = 1 - stance;
                 let elapsed = t - since;
                 let t_step = self.current_step_time();
-                let touched = ground[swing].z > 0.0 && elapsed >= cfg.min_swing_fraction * t_step;
-                if touched || elapsed >= cfg.max_swing_fraction * t_step {
+                // Half a tick of slack: elapsed times are differences of tick times and must
+                // not miss the tick they are meant to hit by round-off.
+                let slack = 0.5 * cfg.control_dt;
+                let touched = ground[swing].z > cfg.touchdown_force && elapsed + slack >= cfg.min_swing_fraction * t_step;
+                if touched || elapsed + slack >= cfg.max_swing_fraction * t_step {
                     step_ended = true;
                     self.end_step(t, c);
                     if cfg.double_support > 0.0 {
@@ -411,7 +439,7 @@ impl Controller {
             let t_step = self.current_step_time();
             if elapsed <= 0.85 * t_step {
                 let pivot = Vector2::new(feet[stance].x, feet[stance].y) - bias;
-                let xi_t = placement::predicted_capture_point(&Vector2::new(c.x, c.y), &Vector2::new(cv.x, cv.y), &pivot, omega, t_step - elapsed);
+                let xi_t = placement::predicted_capture_point(&Vector2::new(c.x, c.y), &Vector2::new(cv.x, cv.y), &pivot, omega, t_step - elapsed, &a_t);
                 let lateral = if swing == RIGHT { cfg.step_width } else { -cfg.step_width };
                 let step_len = cfg.speed * cfg.step_time + self.correction.x;
                 let b = placement::periodic_offset(step_len, lateral, omega, cfg.step_time);
@@ -422,7 +450,7 @@ impl Controller {
                 let side = if swing == LEFT { 1.0 } else { -1.0 };
                 h.y = stance_h.y + side * (side * (h.y - stance_h.y)).clamp(cfg.min_width, cfg.max_width);
                 h.x = stance_h.x + (h.x - stance_h.x).clamp(-cfg.max_step, cfg.max_step);
-                self.target = Vector3::new(h.x, h.y, model.terrain.height(h.x, h.y));
+                self.target = Vector3::new(h.x, h.y, model.terrain.height(h.x, h.y) - cfg.touchdown_depth);
             }
         }
 
@@ -505,6 +533,28 @@ impl Controller {
             phase: self.phase,
             step_ended,
         }
+    }
+
+    /// Horizontal thrust force of the tilted-thrust recovery (zero unless thrust_tilt_gain > 0):
+    /// against the capture point's error from the periodic gait's course in this step,
+    /// ξ − p − b e^{ω' t}, with the pendulum's ω' of the vertical lift.
+    fn thrust_tilt(&self, model: &Model, c: &Vector3<f64>, cv: &Vector3<f64>, feet: &[Vector3<f64>; 2], t: f64, lift: f64) -> Vector2<f64> {
+        let cfg = &self.cfg;
+        let Phase::Single { stance, since, .. } = self.phase else { return Vector2::zeros() };
+        if cfg.thrust_tilt_gain <= 0.0 || self.steps == 0 || lift <= 0.0 {
+            return Vector2::zeros();
+        }
+        let Some(w) = placement::omega(model.params.g, lift, model.params.total_mass(), cfg.z0) else { return Vector2::zeros() };
+        let lateral = if stance == LEFT { -cfg.step_width } else { cfg.step_width };
+        let b = placement::periodic_offset(cfg.speed * cfg.step_time + self.correction.x, lateral, w, cfg.step_time);
+        let xi = Vector2::new(c.x + cv.x / w, c.y + cv.y / w);
+        let err = xi - Vector2::new(feet[stance].x, feet[stance].y) - b * (w * (t - since)).exp();
+        let n = err.norm();
+        if n <= 0.0 {
+            return Vector2::zeros();
+        }
+        let angle = (cfg.thrust_tilt_gain * n).min(cfg.thrust_tilt_max);
+        -err / n * (lift * angle.tan())
     }
 
     /// Nominal duration of the step in progress (the first one is shorter).

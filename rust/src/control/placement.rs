@@ -26,10 +26,13 @@ pub fn periodic_offset(step_length: f64, lateral_step: f64, omega: f64, step_tim
 }
 
 /// Capture point ξ predicted at the end of the step, `remaining` seconds ahead, for CoM
-/// position/velocity (horizontal, heading frame) about the effective pivot.
-pub fn predicted_capture_point(com: &Vector2<f64>, com_vel: &Vector2<f64>, pivot: &Vector2<f64>, omega: f64, remaining: f64) -> Vector2<f64> {
+/// position/velocity (horizontal, heading frame) about the effective pivot, with a horizontal
+/// thrust acceleration `a_t` held over the step: ẍ = ω²(x − p) + a_t moves the pendulum's
+/// equilibrium to p − a_t/ω² (the x* of docs/capture_point.md), about which ξ diverges.
+pub fn predicted_capture_point(com: &Vector2<f64>, com_vel: &Vector2<f64>, pivot: &Vector2<f64>, omega: f64, remaining: f64, a_t: &Vector2<f64>) -> Vector2<f64> {
     let xi = com + com_vel / omega;
-    pivot + (xi - pivot) * (omega * remaining.max(0.0)).exp()
+    let eq = pivot - a_t / (omega * omega);
+    eq + (xi - eq) * (omega * remaining.max(0.0)).exp()
 }
 
 #[cfg(test)]

@@ -16,13 +16,16 @@ pub struct Allocation {
     pub saturated: bool,
 }
 
-/// `lift`: total vertical force, N; `roll_cmd`, `yaw_cmd`: desired moments about the world x and
-/// z axes, N·m; `arm`: lateral distance of each thruster from the body's symmetry plane, m.
-pub fn allocate(lift: f64, roll_cmd: f64, yaw_cmd: f64, arm: f64, thrust_max: f64) -> Allocation {
+/// `lift`: total vertical force, N; `horizontal`: total horizontal force (x, y) of a tilted
+/// thrust, N (zero keeps θ_T = 0, as in the seed); `roll_cmd`, `yaw_cmd`: desired moments about
+/// the world x and z axes, N·m; `arm`: lateral distance of each thruster from the body's
+/// symmetry plane, m.
+pub fn allocate(lift: f64, horizontal: [f64; 2], roll_cmd: f64, yaw_cmd: f64, arm: f64, thrust_max: f64) -> Allocation {
     // M_x = arm (f_Lz − f_Rz), M_z = −arm (f_Lx − f_Rx).
     let dz = roll_cmd / (2.0 * arm);
     let dx = -yaw_cmd / (2.0 * arm);
-    let requested = [Vector3::new(dx, 0.0, 0.5 * lift + dz), Vector3::new(-dx, 0.0, 0.5 * lift - dz)];
+    let (hx, hy) = (0.5 * horizontal[0], 0.5 * horizontal[1]);
+    let requested = [Vector3::new(hx + dx, hy, 0.5 * lift + dz), Vector3::new(hx - dx, hy, 0.5 * lift - dz)];
     let mut forces = requested;
     let mut saturated = false;
     for f in forces.iter_mut() {
@@ -47,12 +50,12 @@ mod tests {
     #[test]
     fn moments_come_out_as_asked() {
         let arm = 0.2;
-        let a = allocate(14.0, 0.5, -0.3, arm, 30.0);
+        let a = allocate(14.0, [0.0, 0.0], 0.5, -0.3, arm, 30.0);
         let r = [Vector3::new(0.0, arm, 0.0), Vector3::new(0.0, -arm, 0.0)];
         let m: Vector3<f64> = (0..2).map(|i| r[i].cross(&a.forces[i])).sum();
         assert!((m.x - 0.5).abs() < 1e-12 && (m.z + 0.3).abs() < 1e-12);
         assert!((a.forces[0].z + a.forces[1].z - 14.0).abs() < 1e-12 && !a.saturated);
-        let s = allocate(100.0, 0.0, 0.0, arm, 30.0);
+        let s = allocate(100.0, [0.0, 0.0], 0.0, 0.0, arm, 30.0);
         assert!(s.saturated && (s.forces[0].norm() - 30.0).abs() < 1e-12);
     }
 }
