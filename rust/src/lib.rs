@@ -4,6 +4,7 @@
 //!
 //! The core is plain Rust; the pyo3 binding layer lives in `py/` behind the `python` feature.
 
+pub mod capture_point;
 pub mod dynamics;
 pub mod error;
 pub mod ground;

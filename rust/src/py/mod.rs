@@ -2,6 +2,7 @@
 //! about Python.
 
 mod arrays;
+mod capture_point;
 mod errors;
 mod model;
 mod params;
@@ -40,6 +41,7 @@ fn standing_state<'py>(py: Python<'py>, params: Option<PyRef<'py, params::PyPara
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
+    capture_point::register(m)?;
     m.add_class::<params::PyParams>()?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<model::PyTerrain>()?;
