@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from . import _core, state
 from ._core import (
+    VLIP,
+    CaptureRegion,
     HarpyError,
     HarpyModel,
     InvalidInputError,
@@ -25,12 +27,24 @@ from ._core import (
     Simulator,
     Terrain,
     Trajectory,
+    VLIPTrajectory,
+    capture_point,
+    capture_region,
+    effective_gravity,
+    eigen_directions,
+    lip_state,
+    natural_frequency,
+    orbital_energy,
     standing_state,
+    thrust_acceleration,
+    time_constant,
+    time_to_fall,
 )
 
 __version__: str = _core.__version__
 
 __all__ = [
+    "CaptureRegion",
     "HarpyError",
     "HarpyModel",
     "InvalidInputError",
@@ -43,7 +57,29 @@ __all__ = [
     "Simulator",
     "Terrain",
     "Trajectory",
+    "VLIP",
+    "VLIPTrajectory",
+    "capture_point",
+    "capture_region",
+    "effective_gravity",
+    "eigen_directions",
+    "lip_state",
+    "natural_frequency",
+    "orbital_energy",
+    "plots",
     "standing_state",
     "state",
+    "thrust_acceleration",
+    "time_constant",
+    "time_to_fall",
     "__version__",
 ]
+
+
+def __getattr__(name: str):
+    # `hr.plots` without importing matplotlib at `import harpy_rs`.
+    if name == "plots":
+        import importlib
+
+        return importlib.import_module(".plots", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

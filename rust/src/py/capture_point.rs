@@ -46,10 +46,16 @@ impl<'py> Arg<'py> {
             let v: f64 = obj.extract().map_err(|_| input_err(name, "a real number", "an integer too large for float64"))?;
             return Ok(Arg { name, data: Data::Scalar(v), shape: vec![] });
         }
-        let a = match obj.extract::<PyReadonlyArrayDyn<'py, f64>>() {
-            Ok(a) => a,
-            Err(_) => as_f64(obj, name)?,
+        let (a, zero_d) = match obj.extract::<PyReadonlyArrayDyn<'py, f64>>() {
+            Ok(a) => (a, false),
+            // as_f64 goes through np.ascontiguousarray, which makes 0-d inputs (numpy integer
+            // scalars, 0-d int arrays) 1-d: keep them scalars.
+            Err(_) => (as_f64(obj, name)?, obj.py().import("numpy")?.call_method1("ndim", (obj,))?.extract::<usize>()? == 0),
         };
+        if zero_d {
+            let v = a.as_array().iter().next().copied().unwrap_or(f64::NAN);
+            return Ok(Arg { name, data: Data::Scalar(v), shape: vec![] });
+        }
         let shape = a.shape().to_vec();
         let data = if a.as_slice().is_ok() { Data::View(a) } else { Data::Owned(a.as_array().iter().copied().collect()) };
         Ok(Arg { name, data, shape })
@@ -835,8 +841,25 @@ fn leg_arg(obj: &Bound<'_, PyAny>) -> PyResult<LegArg> {
         let s = s.to_str()?;
         return if s == "hold_height" { Ok(LegArg::Hold) } else { Err(input_err("u_r", "a number, an array (N,) or \"hold_height\"", format!("{s:?}"))) };
     }
-    let (v, n) = item_or_stack(obj, "u_r", &[])?;
+    let (v, n) = scalar_or_stack(obj, "u_r")?;
     Ok(LegArg::Values(v, n))
+}
+
+/// A number or an (N,) array of finite numbers (item_or_stack's scalar case goes through
+/// np.ascontiguousarray, which turns Python scalars into (1,) arrays).
+fn scalar_or_stack(obj: &Bound<'_, PyAny>, field: &'static str) -> PyResult<(Vec<f64>, Option<usize>)> {
+    let a = Arg::new(obj, field)?;
+    let n = match a.shape.as_slice() {
+        [] => None,
+        [n] => Some(*n),
+        s => return Err(input_err(field, "a number or shape (N,)", format!("shape {}", shape_str(s)))),
+    };
+    let v = a.values().to_vec();
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        let f = if n.is_some() { format!("{field}[{i}]") } else { field.to_string() };
+        return Err(input_err(f, "a finite number", v[i]));
+    }
+    Ok((v, n))
 }
 
 fn vec3_or_stack(obj: Option<&Bound<'_, PyAny>>, field: &str) -> PyResult<(Vec<f64>, Option<usize>)> {
@@ -956,7 +979,7 @@ impl PyVlip {
     fn u_r_for_leg_accel(&self, py: Python<'_>, p: &Bound<'_, PyAny>, v: &Bound<'_, PyAny>, l_ddot: &Bound<'_, PyAny>, foot: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
         let (pd, np_) = item_or_stack(p, "p", &[3])?;
         let (vd, nv) = item_or_stack(v, "v", &[3])?;
-        let (ld, nl) = item_or_stack(l_ddot, "l_ddot", &[])?;
+        let (ld, nl) = scalar_or_stack(l_ddot, "l_ddot")?;
         let (cd, nc) = vec3_or_stack(foot, "foot")?;
         let n = common_len(&[("p", np_), ("v", nv), ("l_ddot", nl), ("foot", nc)])?;
         let mut out = Vec::with_capacity(n.unwrap_or(1));
