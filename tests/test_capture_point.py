@@ -520,3 +520,39 @@ def test_capture_point_vs_g_writes_a_png_headless(tmp_path):
     assert not list(tmp_path.glob(".*tmp")), "no temporary file left behind"
     with pytest.raises(hr.NotCapturableError):
         hr.plots.capture_point_vs_g(thrust_fractions=(0.0, 1.0))
+
+
+_SPECIAL = [0.0, -0.0, 5e-324, -5e-324, 1.0, -1.0, 1e308, -1e308, math.inf, -math.inf, math.nan]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    g=st.lists(st.sampled_from(_SPECIAL + [9.81, 3.0]), min_size=1, max_size=40),
+    z=st.sampled_from(_SPECIAL + [0.5]),
+    layout=st.sampled_from(["array", "column"]),
+)
+def test_vectorised_validation_agrees_with_the_scalar_rules(g, z, layout):
+    """The branch-free array checks give the same verdict, and name the same element, as the
+    one-number checks — including ±0, subnormals, ±inf and NaN."""
+    g = np.array(g)
+    if layout == "column":
+        g = g[:, None]
+    x = np.linspace(-0.1, 0.1, g.shape[0]).reshape(g.shape)
+    first_bad = None
+    for idx in np.ndindex(g.shape):
+        try:
+            hr.capture_point(float(x[idx]), 0.3, z, float(g[idx]))
+        except hr.HarpyError as e:
+            first_bad = (idx, type(e))
+            break
+    if first_bad is None:
+        out = hr.capture_point(x, 0.3, z, g)
+        assert out.shape == g.shape and np.isfinite(out).all()
+        return
+    with pytest.raises(hr.HarpyError) as e:
+        hr.capture_point(x, 0.3, z, g)
+    if isinstance(e.value, hr.NotCapturableError) or "g_eff" in str(e.value):
+        # g_eff's element is named with its index (z0 is a scalar checked first).
+        idx = ", ".join(str(i) for i in first_bad[0])
+        assert f"g_eff[{idx}]" in str(e.value)
+    assert type(e.value) is first_bad[1]

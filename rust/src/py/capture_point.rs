@@ -135,6 +135,23 @@ impl Rule {
         passes(v, lo, strict)
     }
 
+    /// Whether any value breaks the rule, as integer tests on the IEEE-754 bits OR-reduced over
+    /// the slice (no branch per element, so the compiler vectorises it). Same verdict as `ok`.
+    fn any_bad(self, vals: &[f64]) -> bool {
+        const ABS: u64 = 0x7fff_ffff_ffff_ffff;
+        const INF: u64 = 0x7ff0_0000_0000_0000;
+        const NEG_ZERO: u64 = 0x8000_0000_0000_0000;
+        let bad = |test: fn(u64) -> bool| vals.iter().fold(0u8, |acc, v| acc | u8::from(test(v.to_bits()))) != 0;
+        match self {
+            // finite: exponent not all ones
+            Rule::Finite => bad(|b| (b & ABS) >= INF),
+            // finite and > 0: sign clear, not ±0, below the infinities
+            Rule::Positive(_) | Rule::GEff => bad(|b| b.wrapping_sub(1) >= INF - 1),
+            // finite and >= 0 (−0.0 included, as `v >= 0.0` does)
+            Rule::NonNegative(_) => bad(|b| b >= INF && b != NEG_ZERO),
+        }
+    }
+
     fn error(self, field: &str, v: f64) -> HarpyError {
         let r = match self {
             Rule::Finite => cp::check_finite_scalar(field, v),
@@ -216,29 +233,29 @@ where
             // rule per argument per chunk), then `f` runs over plain local buffers with
             // elided bounds checks. Size-1 arguments were validated above and stay in `v`.
             let mut start = 0;
-            let mut buf = [[0.0f64; CHUNK]; K];
-            let mut res = [[T::default(); CHUNK]; M];
+            // A chunk of the scalars' value, for arguments of size 1.
+            let fill: [[f64; CHUNK]; K] = std::array::from_fn(|k| [vals[k]; CHUNK]);
             while start < n {
                 let len = CHUNK.min(n - start);
+                let src: [&[f64]; K] = std::array::from_fn(|k| if contiguous[k] { &data[k][start..start + len] } else { &fill[k][..len] });
                 for k in 0..K {
                     if contiguous[k] {
-                        let src = &data[k][start..start + len];
-                        buf[k][..len].copy_from_slice(src);
-                        let (lo, strict) = rules[k].bound();
-                        bad |= !src.iter().fold(true, |acc, &v| acc & passes(v, lo, strict));
-                    } else if start == 0 {
-                        buf[k].fill(vals[k]);
+                        bad |= rules[k].any_bad(src[k]);
                     }
                 }
+                let dst: [&mut [T]; M] = {
+                    let mut it = out.iter_mut();
+                    std::array::from_fn(|_| match it.next() {
+                        Some(o) => &mut o[start..start + len],
+                        None => &mut [],
+                    })
+                };
                 for j in 0..len {
-                    let v: [f64; K] = std::array::from_fn(|k| buf[k][j]);
+                    let v: [f64; K] = std::array::from_fn(|k| src[k][j]);
                     let r = f(&v);
                     for m in 0..M {
-                        res[m][j] = r[m];
+                        dst[m][j] = r[m];
                     }
-                }
-                for m in 0..M {
-                    out[m][start..start + len].copy_from_slice(&res[m][..len]);
                 }
                 start += len;
             }
@@ -383,25 +400,19 @@ fn uniform_lip(z0: &Arg<'_>, g_eff: &Arg<'_>, a_t: &Arg<'_>) -> Option<PlanarLip
     PlanarLip::new(one(z0)?, one(g_eff)?, one(a_t)?).ok()
 }
 
-/// Where the loops get their pendulum: one fixed pendulum when (z0, g', a_t) are single numbers
-/// (the branch is loop-invariant), else one built per element (a division and a square root).
-#[derive(Clone, Copy)]
-enum LipCache {
-    Fixed(PlanarLip),
-    PerElement,
-}
-
-impl LipCache {
-    fn new(z0: &Arg<'_>, g_eff: &Arg<'_>, a_t: &Arg<'_>) -> Self {
-        uniform_lip(z0, g_eff, a_t).map_or(LipCache::PerElement, LipCache::Fixed)
-    }
-
-    #[inline(always)]
-    fn get(&self, z0: f64, g_eff: f64, a_t: f64) -> PlanarLip {
-        match self {
-            LipCache::Fixed(l) => *l,
-            LipCache::PerElement => PlanarLip::new_unchecked(z0, g_eff, a_t),
-        }
+/// A broadcast loop whose kernel needs the pendulum of arguments `lip` = (z0, g', a_t): one
+/// fixed pendulum when the three are single numbers, else one built per element (a division
+/// and a square root). Dispatching here, outside the loop, leaves each loop straight-line code.
+fn lip_map<const K: usize, const M: usize>(
+    py: Python<'_>,
+    args: [&Arg<'_>; K],
+    rules: [Rule; K],
+    lip: [usize; 3],
+    f: impl Fn(&PlanarLip, &[f64; K]) -> [f64; M] + Send + Sync,
+) -> PyResult<Mapped<f64, M>> {
+    match uniform_lip(args[lip[0]], args[lip[1]], args[lip[2]]) {
+        Some(l) => broadcast_map(py, args, rules, |v| f(&l, v)),
+        None => broadcast_map(py, args, rules, |v| f(&PlanarLip::new_unchecked(v[lip[0]], v[lip[1]], v[lip[2]]), v)),
     }
 }
 
@@ -463,8 +474,7 @@ pub fn orbital_energy(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyA
             return out_f64(py, &shape, out, shape.is_empty());
         }
     }
-    let c = LipCache::new(&args[2], &args[3], &args[4]);
-    let r = broadcast_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4]], [X, X, Z0, G_EFF, A_T], |v| [c.get(v[2], v[3], v[4]).orbital_energy(v[0], v[1])])?;
+    let r = lip_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4]], [X, X, Z0, G_EFF, A_T], [2, 3, 4], |l, v| [l.orbital_energy(v[0], v[1])])?;
     let [o] = r.out;
     out_f64(py, &r.shape, o, r.scalar)
 }
@@ -484,8 +494,7 @@ pub fn capture_point(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyAn
             return out_f64(py, &shape, out, shape.is_empty());
         }
     }
-    let c = LipCache::new(&args[2], &args[3], &args[4]);
-    let r = broadcast_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4]], [X, X, Z0, G_EFF, A_T], |v| [c.get(v[2], v[3], v[4]).capture_point(v[0], v[1])])?;
+    let r = lip_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4]], [X, X, Z0, G_EFF, A_T], [2, 3, 4], |l, v| [l.capture_point(v[0], v[1])])?;
     let [o] = r.out;
     out_f64(py, &r.shape, o, r.scalar)
 }
@@ -540,9 +549,8 @@ pub fn eigen_directions(py: Python<'_>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_,
 #[pyo3(signature = (x, xdot, z0, g_eff, max_excursion, a_t = None))]
 pub fn time_to_fall(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyAny>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_, PyAny>, max_excursion: &Bound<'_, PyAny>, a_t: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
     let args = [Arg::new(x, "x")?, Arg::new(xdot, "xdot")?, Arg::new(z0, "z0")?, Arg::new(g_eff, "g_eff")?, Arg::new(max_excursion, "max_excursion")?, opt_arg(a_t, "a_t", 0.0)?];
-    let c = LipCache::new(&args[2], &args[3], &args[5]);
     let rules = [X, X, Z0, G_EFF, Rule::Positive("an allowed CoM excursion in m"), A_T];
-    let r = broadcast_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4], &args[5]], rules, |v| [c.get(v[2], v[3], v[5]).time_to_fall(v[0], v[1], v[4])])?;
+    let r = lip_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4], &args[5]], rules, [2, 3, 5], |l, v| [l.time_to_fall(v[0], v[1], v[4])])?;
     let [o] = r.out;
     out_f64(py, &r.shape, o, r.scalar)
 }
@@ -553,9 +561,8 @@ pub fn time_to_fall(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyAny
 #[pyo3(signature = (x, xdot, t, z0, g_eff, a_t = None))]
 pub fn lip_state(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyAny>, t: &Bound<'_, PyAny>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_, PyAny>, a_t: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
     let args = [Arg::new(x, "x")?, Arg::new(xdot, "xdot")?, Arg::new(t, "t")?, Arg::new(z0, "z0")?, Arg::new(g_eff, "g_eff")?, opt_arg(a_t, "a_t", 0.0)?];
-    let c = LipCache::new(&args[3], &args[4], &args[5]);
-    let r = broadcast_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4], &args[5]], [X, X, X, Z0, G_EFF, A_T], |v| {
-        let (p, q) = c.get(v[3], v[4], v[5]).state_at(v[0], v[1], v[2]);
+    let r = lip_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4], &args[5]], [X, X, X, Z0, G_EFF, A_T], [3, 4, 5], |l, v| {
+        let (p, q) = l.state_at(v[0], v[1], v[2]);
         [p, q]
     })?;
     let [xo, vo] = r.out;
