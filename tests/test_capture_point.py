@@ -556,3 +556,23 @@ def test_vectorised_validation_agrees_with_the_scalar_rules(g, z, layout):
         idx = ", ".join(str(i) for i in first_bad[0])
         assert f"g_eff[{idx}]" in str(e.value)
     assert type(e.value) is first_bad[1]
+
+
+def test_vertical_thrust_raises_the_speed_one_step_can_stop_until_omega_equals_one_over_t():
+    """With ẋ/ω' growing but e^{−ω'T} growing faster, the largest speed (CoM over the foot) that
+    one step of T = 0.35 s and ℓ = 0.4 m can stop is v₁ = ℓ ω' e^{−ω'T}: it rises with vertical
+    thrust while ω' > 1/T (thrust below ≈ 58 % of the weight here), then falls."""
+    T, ell, z0 = 0.35, 0.4, 0.5
+    fr = np.array([0.0, 0.3, 0.5, 0.6, 0.7, 0.8])
+    v1 = []
+    for f in fr:
+        region = hr.capture_region(1, z0, G * (1 - f), T, ell)
+        v = region.xdot_bounds(0.0, 1)[1]
+        assert v == pytest.approx(ell * region.omega * math.exp(-region.omega * T), rel=1e-12)
+        # The bound is the 1-step region's edge: just below is capturable, just above is not.
+        assert region.steps_needed(0.0, v * (1 - 1e-9)) == 1 and region.steps_needed(0.0, v * (1 + 1e-9)) == -1
+        v1.append(v)
+    np.testing.assert_allclose(v1, [0.3759, 0.4052, 0.4186, 0.4204, 0.4151, 0.3961], atol=1e-4)
+    f_best = 1 - z0 / (T**2 * G)  # ω' = 1/T
+    assert f_best == pytest.approx(0.5839, abs=1e-4)
+    assert np.argmax(v1) == 3  # 0.6 is the sampled level closest to 0.584

@@ -233,29 +233,31 @@ where
             // rule per argument per chunk), then `f` runs over plain local buffers with
             // elided bounds checks. Size-1 arguments were validated above and stay in `v`.
             let mut start = 0;
-            // A chunk of the scalars' value, for arguments of size 1.
-            let fill: [[f64; CHUNK]; K] = std::array::from_fn(|k| [vals[k]; CHUNK]);
+            // Arguments are copied chunk by chunk into fixed-size buffers (size-1 ones hold
+            // their value throughout) and `f` runs over the whole buffer: a loop of constant
+            // trip count over arrays of constant length has no bounds checks, so the compiler
+            // vectorises it. Lanes past the last chunk's end compute on stale (harmless) values
+            // and are not copied out.
+            let mut buf: [[f64; CHUNK]; K] = std::array::from_fn(|k| [vals[k]; CHUNK]);
+            let mut res = [[T::default(); CHUNK]; M];
             while start < n {
                 let len = CHUNK.min(n - start);
-                let src: [&[f64]; K] = std::array::from_fn(|k| if contiguous[k] { &data[k][start..start + len] } else { &fill[k][..len] });
                 for k in 0..K {
                     if contiguous[k] {
-                        bad |= rules[k].any_bad(src[k]);
+                        let src = &data[k][start..start + len];
+                        bad |= rules[k].any_bad(src);
+                        buf[k][..len].copy_from_slice(src);
                     }
                 }
-                let dst: [&mut [T]; M] = {
-                    let mut it = out.iter_mut();
-                    std::array::from_fn(|_| match it.next() {
-                        Some(o) => &mut o[start..start + len],
-                        None => &mut [],
-                    })
-                };
-                for j in 0..len {
-                    let v: [f64; K] = std::array::from_fn(|k| src[k][j]);
+                for j in 0..CHUNK {
+                    let v: [f64; K] = std::array::from_fn(|k| buf[k][j]);
                     let r = f(&v);
                     for m in 0..M {
-                        dst[m][j] = r[m];
+                        res[m][j] = r[m];
                     }
+                }
+                for m in 0..M {
+                    out[m][start..start + len].copy_from_slice(&res[m][..len]);
                 }
                 start += len;
             }
@@ -410,9 +412,19 @@ fn lip_map<const K: usize, const M: usize>(
     lip: [usize; 3],
     f: impl Fn(&PlanarLip, &[f64; K]) -> [f64; M] + Send + Sync,
 ) -> PyResult<Mapped<f64, M>> {
-    match uniform_lip(args[lip[0]], args[lip[1]], args[lip[2]]) {
-        Some(l) => broadcast_map(py, args, rules, |v| f(&l, v)),
-        None => broadcast_map(py, args, rules, |v| f(&PlanarLip::new_unchecked(v[lip[0]], v[lip[1]], v[lip[2]]), v)),
+    // The indices become constants of each monomorphised loop (a runtime index into the
+    // gathered values would keep them in memory and the loop scalar).
+    macro_rules! per_element {
+        ($a:literal, $b:literal, $c:literal) => {
+            broadcast_map(py, args, rules, |v| f(&PlanarLip::new_unchecked(v[$a], v[$b], v[$c]), v))
+        };
+    }
+    match (uniform_lip(args[lip[0]], args[lip[1]], args[lip[2]]), lip) {
+        (Some(l), _) => broadcast_map(py, args, rules, |v| f(&l, v)),
+        (None, [2, 3, 4]) => per_element!(2, 3, 4),
+        (None, [2, 3, 5]) => per_element!(2, 3, 5),
+        (None, [3, 4, 5]) => per_element!(3, 4, 5),
+        (None, other) => Err(to_py(HarpyError::Numerical(format!("internal: no loop for pendulum arguments {other:?}")))),
     }
 }
 
