@@ -538,24 +538,36 @@ def test_vectorised_validation_agrees_with_the_scalar_rules(g, z, layout):
     if layout == "column":
         g = g[:, None]
     x = np.linspace(-0.1, 0.1, g.shape[0]).reshape(g.shape)
-    first_bad = None
+    errors = []  # (index, exception type) of every element, row-major
     for idx in np.ndindex(g.shape):
         try:
             hr.capture_point(float(x[idx]), 0.3, z, float(g[idx]))
         except hr.HarpyError as e:
-            first_bad = (idx, type(e))
-            break
-    if first_bad is None:
+            errors.append((idx, type(e)))
+    if not errors:
         out = hr.capture_point(x, 0.3, z, g)
         assert out.shape == g.shape and np.isfinite(out).all()
         return
     with pytest.raises(hr.HarpyError) as e:
         hr.capture_point(x, 0.3, z, g)
-    if isinstance(e.value, hr.NotCapturableError) or "g_eff" in str(e.value):
-        # g_eff's element is named with its index (z0 is a scalar checked first).
-        idx = ", ".join(str(i) for i in first_bad[0])
-        assert f"g_eff[{idx}]" in str(e.value)
-    assert type(e.value) is first_bad[1]
+    # Inputs are validated before results: the first invalid input wins over an overflow.
+    invalid = [(i, t) for i, t in errors if t is not hr.NumericalError]
+    idx, kind = (invalid or errors)[0]
+    assert type(e.value) is kind
+    if kind is not hr.NumericalError and "g_eff" in str(e.value):
+        assert "g_eff[" + ", ".join(str(i) for i in idx) + "]" in str(e.value)
+
+
+def test_overflowing_results_are_errors_not_inf():
+    with pytest.raises(hr.NumericalError, match="capture_point"):
+        hr.capture_point(0.0, 1.0, 1.0, 5e-324)  # ẋ/ω' beyond float64
+    with pytest.raises(hr.NumericalError, match=r"lip_state: the result at index \[1\]"):
+        hr.lip_state(0.1, 0.0, [1.0, 1e4], 0.5, G)
+    assert hr.time_to_fall(0.1, -0.1 * hr.natural_frequency(0.5, G), 0.5, G, 0.2) == math.inf
+    # Huge but representable results are computed (outside the fast loop's range), overflow is not.
+    np.testing.assert_array_equal(hr.capture_point(np.array([1e80, 0.1]), 0.0, 0.5, G), [1e80, 0.1])
+    with pytest.raises(hr.NumericalError, match=r"orbital_energy: the result at index \[1\]"):
+        hr.orbital_energy(np.array([0.1, 1e200]), 0.0, 0.5, G)
 
 
 def test_vertical_thrust_raises_the_speed_one_step_can_stop_until_omega_equals_one_over_t():
@@ -576,3 +588,17 @@ def test_vertical_thrust_raises_the_speed_one_step_can_stop_until_omega_equals_o
     f_best = 1 - z0 / (T**2 * G)  # ω' = 1/T
     assert f_best == pytest.approx(0.5839, abs=1e-4)
     assert np.argmax(v1) == 3  # 0.6 is the sampled level closest to 0.584
+
+
+def test_objects_pickle_and_signatures_read_naturally():
+    import inspect
+    import pickle
+
+    region = hr.capture_region(3, 0.5, 6.867, 0.35, 0.4, a_t=-0.5, cop_range=0.01, first_step_time=0.2)
+    back = pickle.loads(pickle.dumps(region))
+    assert back == region and np.array_equal(back.margins, region.margins)
+    vl = hr.VLIP(4.9, g=9.8)
+    assert pickle.loads(pickle.dumps(vl)) == vl
+    assert str(inspect.signature(hr.capture_point)) == "(x, xdot, z0, g_eff, a_t=0.0)"
+    assert str(inspect.signature(hr.effective_gravity)) == "(thrust, mass, theta_t=0.0, g=9.81)"
+    assert hr.capture_point(0.1, 0.5, 0.5, 9.81, None) == hr.capture_point(0.1, 0.5, 0.5, 9.81, 0.0)

@@ -324,16 +324,30 @@ where
     }
 }
 
+/// Inputs and pendulum scales of the fast path stay within [1e-75, 1e75] in magnitude, so that
+/// x − x* + ẋ√(z0/g') and ½ẋ² − ½(g'/z0)(x − x*)² cannot overflow (|result| < 1e301): the
+/// fast loop then needs no check of its results. Anything beyond takes the general loop, which
+/// checks every result.
+const MODERATE: f64 = 1e75;
+
+/// The pendulum for the fast path: single, valid and moderate parameters (see MODERATE).
+fn moderate_lip(z0: &Arg<'_>, g_eff: &Arg<'_>, a_t: &Arg<'_>) -> Option<PlanarLip> {
+    let l = uniform_lip(z0, g_eff, a_t)?;
+    let tau = l.time_constant();
+    (tau > 1.0 / MODERATE && tau < MODERATE && l.x_star().abs() < MODERATE).then_some(l)
+}
+
 /// The hot case of the two-state functions: x and xdot are arrays of one shape (or one of them
-/// a scalar) and every parameter is a single number. One fused, bounds-check-free pass computes
-/// `f` and accumulates the finiteness test. None when the case does not apply or a value is bad:
-/// the general loop then computes the result or names the bad element.
-fn fast_xy<T: Copy + Send>(py: Python<'_>, x: &Arg<'_>, xd: &Arg<'_>, f: impl Fn(f64, f64) -> T + Send + Sync) -> Option<(Vec<usize>, Vec<T>)> {
+/// a scalar) and the pendulum is one moderate `moderate_lip`. One fused, bounds-check-free pass
+/// computes `f` and accumulates whether every input is moderate (hence finite, and the result
+/// too). None when the case does not apply or a value is not moderate: the general loop then
+/// computes the result or names the bad element.
+fn fast_xy(py: Python<'_>, x: &Arg<'_>, xd: &Arg<'_>, f: impl Fn(f64, f64) -> f64 + Send + Sync) -> Option<(Vec<usize>, Vec<f64>)> {
     let (a, b) = (x.values(), xd.values());
-    let fin = |v: f64| v.abs() < f64::INFINITY;
-    let run = |a: &[f64], b: &[f64]| -> Option<Vec<T>> {
+    let fin = |v: f64| v.abs() < MODERATE;
+    let run = |a: &[f64], b: &[f64]| -> Option<Vec<f64>> {
         let mut ok = true;
-        let out: Vec<T> = if a.len() == b.len() {
+        let out: Vec<f64> = if a.len() == b.len() {
             a.iter().zip(b).map(|(&p, &q)| {
                 ok &= fin(p) & fin(q);
                 f(p, q)
@@ -369,8 +383,33 @@ fn fast_xy<T: Copy + Send>(py: Python<'_>, x: &Arg<'_>, xd: &Arg<'_>, f: impl Fn
     Some((shape, out))
 }
 
-/// A float for all-scalar calls, else an array of the broadcast shape.
-fn out_f64(py: Python<'_>, shape: &[usize], v: Vec<f64>, scalar: bool) -> PyResult<Py<PyAny>> {
+/// out_f64 for results already known to be finite (the fast path checked them in its loop).
+fn out_f64_finite(py: Python<'_>, shape: &[usize], v: Vec<f64>) -> PyResult<Py<PyAny>> {
+    if shape.is_empty() {
+        return Ok(v[0].into_pyobject(py)?.into_any().unbind());
+    }
+    Ok(array(py, v, shape)?.into_any().unbind())
+}
+
+/// A float for all-scalar calls, else an array of the broadcast shape. Results must be finite:
+/// valid but extreme inputs (g' = 1e-320 against z0 = 1, say) can overflow float64, and that is
+/// reported as a NumericalError naming the element, never handed back as inf or NaN. Only
+/// `time_to_fall` may answer +inf ("never").
+fn out_f64(py: Python<'_>, what: &str, shape: &[usize], v: Vec<f64>, scalar: bool) -> PyResult<Py<PyAny>> {
+    let bad = if what == "time_to_fall" { v.iter().position(|t| t.is_nan() || *t == f64::NEG_INFINITY) } else if Rule::Finite.any_bad(&v) { v.iter().position(|t| !t.is_finite()) } else { None };
+    if let Some(i) = bad {
+        let mut at = vec![0usize; shape.len()];
+        let mut rem = i;
+        for j in (0..shape.len()).rev() {
+            at[j] = rem % shape[j].max(1);
+            rem /= shape[j].max(1);
+        }
+        let idx = if shape.is_empty() { String::new() } else { format!(" at index [{}]", at.iter().map(|a| a.to_string()).collect::<Vec<_>>().join(", ")) };
+        return Err(to_py(HarpyError::Numerical(format!(
+            "{what}: the result{idx} is {} — the inputs there are too extreme for float64 (a huge ω′t, or g_eff tiny against z0)",
+            v[i]
+        ))));
+    }
     if scalar {
         return Ok(v[0].into_pyobject(py)?.into_any().unbind());
     }
@@ -439,7 +478,7 @@ fn lip_map<const K: usize, const M: usize>(
 /// arrays (broadcast). The result may be <= 0 (thrust carrying the weight): the pendulum
 /// functions then raise NotCapturableError.
 #[pyfunction]
-#[pyo3(signature = (thrust, mass, theta_t = None, g = None))]
+#[pyo3(signature = (thrust, mass, theta_t = None, g = None), text_signature = "(thrust, mass, theta_t=0.0, g=9.81)")]
 pub fn effective_gravity(py: Python<'_>, thrust: &Bound<'_, PyAny>, mass: &Bound<'_, PyAny>, theta_t: Option<&Bound<'_, PyAny>>, g: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
     let u = Arg::new(thrust, "thrust")?;
     let m = Arg::new(mass, "mass")?;
@@ -448,13 +487,13 @@ pub fn effective_gravity(py: Python<'_>, thrust: &Bound<'_, PyAny>, mass: &Bound
     let rules = [Rule::NonNegative("a thrust magnitude |u| in N"), Rule::Positive("a mass in kg"), Rule::Finite, Rule::Positive("a gravitational acceleration in m/s²")];
     let r = broadcast_map(py, [&u, &m, &th, &g], rules, |v| [v[3] - v[0] * v[2].cos() / v[1]])?;
     let [o] = r.out;
-    out_f64(py, &r.shape, o, r.scalar)
+    out_f64(py, "effective_gravity", &r.shape, o, r.scalar)
 }
 
 /// Horizontal thrust acceleration a_t = |u| sin θ_T / m (m/s²), eq. (sagittal-vlip) first row.
 /// Negative for a thrust component pointing backwards (−x).
 #[pyfunction]
-#[pyo3(signature = (thrust, mass, theta_t = None))]
+#[pyo3(signature = (thrust, mass, theta_t = None), text_signature = "(thrust, mass, theta_t=0.0)")]
 pub fn thrust_acceleration(py: Python<'_>, thrust: &Bound<'_, PyAny>, mass: &Bound<'_, PyAny>, theta_t: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
     let u = Arg::new(thrust, "thrust")?;
     let m = Arg::new(mass, "mass")?;
@@ -462,7 +501,7 @@ pub fn thrust_acceleration(py: Python<'_>, thrust: &Bound<'_, PyAny>, mass: &Bou
     let rules = [Rule::NonNegative("a thrust magnitude |u| in N"), Rule::Positive("a mass in kg"), Rule::Finite];
     let r = broadcast_map(py, [&u, &m, &th], rules, |v| [v[0] * v[2].sin() / v[1]])?;
     let [o] = r.out;
-    out_f64(py, &r.shape, o, r.scalar)
+    out_f64(py, "thrust_acceleration", &r.shape, o, r.scalar)
 }
 
 fn opt_arg<'py>(obj: Option<&Bound<'py, PyAny>>, name: &'static str, default: f64) -> PyResult<Arg<'py>> {
@@ -478,17 +517,17 @@ fn opt_arg<'py>(obj: Option<&Bound<'py, PyAny>>, name: &'static str, default: f6
 /// (m/s²). Conserved by the planar pendulum. Moving toward the equilibrium, E > 0 means the CoM
 /// passes over it, E < 0 that it stops and falls back, E = 0 that it comes to rest on it.
 #[pyfunction]
-#[pyo3(signature = (x, xdot, z0, g_eff, a_t = None))]
+#[pyo3(signature = (x, xdot, z0, g_eff, a_t = None), text_signature = "(x, xdot, z0, g_eff, a_t=0.0)")]
 pub fn orbital_energy(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyAny>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_, PyAny>, a_t: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
     let args = [Arg::new(x, "x")?, Arg::new(xdot, "xdot")?, Arg::new(z0, "z0")?, Arg::new(g_eff, "g_eff")?, opt_arg(a_t, "a_t", 0.0)?];
-    if let Some(lip) = uniform_lip(&args[2], &args[3], &args[4]) {
+    if let Some(lip) = moderate_lip(&args[2], &args[3], &args[4]) {
         if let Some((shape, out)) = fast_xy(py, &args[0], &args[1], |p, q| lip.orbital_energy(p, q)) {
-            return out_f64(py, &shape, out, shape.is_empty());
+            return out_f64_finite(py, &shape, out);
         }
     }
     let r = lip_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4]], [X, X, Z0, G_EFF, A_T], [2, 3, 4], |l, v| [l.orbital_energy(v[0], v[1])])?;
     let [o] = r.out;
-    out_f64(py, &r.shape, o, r.scalar)
+    out_f64(py, "orbital_energy", &r.shape, o, r.scalar)
 }
 
 /// Capture point x_cp = x − x* + ẋ/ω' (m): where to put the foot (same frame as x) so the CoM
@@ -498,17 +537,17 @@ pub fn orbital_energy(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyA
 /// thrust component opposing the motion (a_t < 0 for ẋ > 0) moves x* ahead of the foot and
 /// shortens the step by |x*|. Broadcasts over all arguments.
 #[pyfunction]
-#[pyo3(signature = (x, xdot, z0, g_eff, a_t = None))]
+#[pyo3(signature = (x, xdot, z0, g_eff, a_t = None), text_signature = "(x, xdot, z0, g_eff, a_t=0.0)")]
 pub fn capture_point(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyAny>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_, PyAny>, a_t: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
     let args = [Arg::new(x, "x")?, Arg::new(xdot, "xdot")?, Arg::new(z0, "z0")?, Arg::new(g_eff, "g_eff")?, opt_arg(a_t, "a_t", 0.0)?];
-    if let Some(lip) = uniform_lip(&args[2], &args[3], &args[4]) {
+    if let Some(lip) = moderate_lip(&args[2], &args[3], &args[4]) {
         if let Some((shape, out)) = fast_xy(py, &args[0], &args[1], |p, q| lip.capture_point(p, q)) {
-            return out_f64(py, &shape, out, shape.is_empty());
+            return out_f64_finite(py, &shape, out);
         }
     }
     let r = lip_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4]], [X, X, Z0, G_EFF, A_T], [2, 3, 4], |l, v| [l.capture_point(v[0], v[1])])?;
     let [o] = r.out;
-    out_f64(py, &r.shape, o, r.scalar)
+    out_f64(py, "capture_point", &r.shape, o, r.scalar)
 }
 
 /// ω' = √(g'/z0) (1/s): the rate of the pendulum's divergence (eigenvalues ±ω').
@@ -517,7 +556,7 @@ pub fn natural_frequency(py: Python<'_>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_
     let (z, g) = (Arg::new(z0, "z0")?, Arg::new(g_eff, "g_eff")?);
     let r = broadcast_map(py, [&z, &g], [Z0, G_EFF], |v| [(v[1] / v[0]).sqrt()])?;
     let [o] = r.out;
-    out_f64(py, &r.shape, o, r.scalar)
+    out_f64(py, "natural_frequency", &r.shape, o, r.scalar)
 }
 
 /// Divergence time constant 1/ω' = √(z0/g') (s): the time in which a deviation from the
@@ -527,7 +566,7 @@ pub fn time_constant(py: Python<'_>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_, Py
     let (z, g) = (Arg::new(z0, "z0")?, Arg::new(g_eff, "g_eff")?);
     let r = broadcast_map(py, [&z, &g], [Z0, G_EFF], |v| [(v[0] / v[1]).sqrt()])?;
     let [o] = r.out;
-    out_f64(py, &r.shape, o, r.scalar)
+    out_f64(py, "time_constant", &r.shape, o, r.scalar)
 }
 
 /// The saddle's eigen-directions in the (x, ẋ) plane: (x_star, stable, unstable).
@@ -535,7 +574,7 @@ pub fn time_constant(py: Python<'_>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_, Py
 /// x_star = −a_t z0/g' (m) is the equilibrium; `stable` and `unstable` are unit vectors (…, 2)
 /// along ẋ = −ω'(x − x*) and ẋ = +ω'(x − x*); both lines pass through (x_star, 0).
 #[pyfunction]
-#[pyo3(signature = (z0, g_eff, a_t = None))]
+#[pyo3(signature = (z0, g_eff, a_t = None), text_signature = "(z0, g_eff, a_t=0.0)")]
 pub fn eigen_directions(py: Python<'_>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_, PyAny>, a_t: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
     let (z, g, a) = (Arg::new(z0, "z0")?, Arg::new(g_eff, "g_eff")?, opt_arg(a_t, "a_t", 0.0)?);
     let r = broadcast_map(py, [&z, &g, &a], [Z0, G_EFF, A_T], |v| {
@@ -550,7 +589,7 @@ pub fn eigen_directions(py: Python<'_>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_,
         sh.push(2);
         Ok(array(py, v, &sh)?.into_any().unbind())
     };
-    let out = [out_f64(py, &r.shape, xs, r.scalar)?, pair(s0, s1)?, pair(u0, u1)?];
+    let out = [out_f64(py, "eigen_directions", &r.shape, xs, r.scalar)?, pair(s0, s1)?, pair(u0, u1)?];
     Ok(PyTuple::new(py, out)?.into_any().unbind())
 }
 
@@ -558,19 +597,19 @@ pub fn eigen_directions(py: Python<'_>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_,
 /// step is taken: 0 if it is there already, inf if it never gets there (only a state exactly on
 /// the stable direction, converging to an x* inside the bound). Closed form of the saddle.
 #[pyfunction]
-#[pyo3(signature = (x, xdot, z0, g_eff, max_excursion, a_t = None))]
+#[pyo3(signature = (x, xdot, z0, g_eff, max_excursion, a_t = None), text_signature = "(x, xdot, z0, g_eff, max_excursion, a_t=0.0)")]
 pub fn time_to_fall(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyAny>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_, PyAny>, max_excursion: &Bound<'_, PyAny>, a_t: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
     let args = [Arg::new(x, "x")?, Arg::new(xdot, "xdot")?, Arg::new(z0, "z0")?, Arg::new(g_eff, "g_eff")?, Arg::new(max_excursion, "max_excursion")?, opt_arg(a_t, "a_t", 0.0)?];
     let rules = [X, X, Z0, G_EFF, Rule::Positive("an allowed CoM excursion in m"), A_T];
     let r = lip_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4], &args[5]], rules, [2, 3, 5], |l, v| [l.time_to_fall(v[0], v[1], v[4])])?;
     let [o] = r.out;
-    out_f64(py, &r.shape, o, r.scalar)
+    out_f64(py, "time_to_fall", &r.shape, o, r.scalar)
 }
 
 /// The planar pendulum's state after time t (s), closed form: (x(t), ẋ(t)).
 /// ξ = x − x* evolves as ξ₀ cosh ω't + (ẋ₀/ω') sinh ω't. Broadcasts over all arguments.
 #[pyfunction]
-#[pyo3(signature = (x, xdot, t, z0, g_eff, a_t = None))]
+#[pyo3(signature = (x, xdot, t, z0, g_eff, a_t = None), text_signature = "(x, xdot, t, z0, g_eff, a_t=0.0)")]
 pub fn lip_state(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyAny>, t: &Bound<'_, PyAny>, z0: &Bound<'_, PyAny>, g_eff: &Bound<'_, PyAny>, a_t: Option<&Bound<'_, PyAny>>) -> PyResult<Py<PyAny>> {
     let args = [Arg::new(x, "x")?, Arg::new(xdot, "xdot")?, Arg::new(t, "t")?, Arg::new(z0, "z0")?, Arg::new(g_eff, "g_eff")?, opt_arg(a_t, "a_t", 0.0)?];
     let r = lip_map(py, [&args[0], &args[1], &args[2], &args[3], &args[4], &args[5]], [X, X, X, Z0, G_EFF, A_T], [3, 4, 5], |l, v| {
@@ -578,11 +617,7 @@ pub fn lip_state(py: Python<'_>, x: &Bound<'_, PyAny>, xdot: &Bound<'_, PyAny>, 
         [p, q]
     })?;
     let [xo, vo] = r.out;
-    // cosh/sinh overflow for huge ω't: say so rather than hand back inf.
-    if let Some(i) = xo.iter().chain(vo.iter()).position(|v| !v.is_finite()) {
-        return Err(to_py(HarpyError::Numerical(format!("lip_state overflowed (element {}): ω't is too large for float64", i % xo.len().max(1)))));
-    }
-    let out = [out_f64(py, &r.shape, xo, r.scalar)?, out_f64(py, &r.shape, vo, r.scalar)?];
+    let out = [out_f64(py, "lip_state", &r.shape, xo, r.scalar)?, out_f64(py, "lip_state", &r.shape, vo, r.scalar)?];
     Ok(PyTuple::new(py, out)?.into_any().unbind())
 }
 
@@ -685,7 +720,7 @@ impl PyCaptureRegion {
         let (a, b) = (Arg::new(x, "x")?, Arg::new(xdot, "xdot")?);
         let r = broadcast_map(py, [&a, &b], [X, X], |v| [self.inner.offset(v[0], v[1])])?;
         let [o] = r.out;
-        out_f64(py, &r.shape, o, r.scalar)
+        out_f64(py, "offset", &r.shape, o, r.scalar)
     }
 
     /// True where (x, ẋ) is in the n-step region (n defaults to n_steps).
@@ -705,7 +740,7 @@ impl PyCaptureRegion {
         let (a, b) = (Arg::new(x, "x")?, Arg::new(xdot, "xdot")?);
         let r = broadcast_map(py, [&a, &b], [X, X], |v| [self.inner.margin(v[0], v[1], n)])?;
         let [o] = r.out;
-        out_f64(py, &r.shape, o, r.scalar)
+        out_f64(py, "margin", &r.shape, o, r.scalar)
     }
 
     /// Fewest steps (0..N) that capture each state; −1 where more than N are needed.
@@ -727,7 +762,7 @@ impl PyCaptureRegion {
             [lo, hi]
         })?;
         let [lo, hi] = r.out;
-        let out = [out_f64(py, &r.shape, lo, r.scalar)?, out_f64(py, &r.shape, hi, r.scalar)?];
+        let out = [out_f64(py, "xdot_bounds", &r.shape, lo, r.scalar)?, out_f64(py, "xdot_bounds", &r.shape, hi, r.scalar)?];
         Ok(PyTuple::new(py, out)?.into_any().unbind())
     }
 
@@ -742,6 +777,18 @@ impl PyCaptureRegion {
         let s = self.inner.plan(x, xdot).py()?;
         let n = s.len();
         array(py, s, &[n])
+    }
+
+    /// Pickles as the `capture_region(...)` call that rebuilds it.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let f = py.import("harpy_rs._core")?.getattr("capture_region")?;
+        let r = &self.inner;
+        let args = (r.n_steps(), r.lip.z0, r.lip.g_eff, r.limits.step_time, r.limits.max_step, r.lip.a_t, r.limits.cop_range, r.limits.first_step_time);
+        PyTuple::new(py, [f, args.into_pyobject(py)?.into_any()])
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<PyCaptureRegion>().is_ok_and(|o| o.get().inner == self.inner)
     }
 
     fn __repr__(&self) -> String {
@@ -1086,6 +1133,15 @@ impl PyVlip {
             message: tr.message,
             dt,
         })
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let v = slf.get().inner;
+        PyTuple::new(slf.py(), [slf.get_type().into_any(), (v.mass, v.g).into_pyobject(slf.py())?.into_any()])
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<PyVlip>().is_ok_and(|o| o.get().inner == self.inner)
     }
 
     fn __repr__(&self) -> String {
