@@ -41,6 +41,8 @@ from ._core import (
     time_to_fall,
 )
 
+from .walk import ControllerConfig, WalkResult, simulate_batch, simulate_walk
+
 __version__: str = _core.__version__
 
 __all__ = [
@@ -68,6 +70,10 @@ __all__ = [
     "orbital_energy",
     "plots",
     "standing_state",
+    "ControllerConfig",
+    "WalkResult",
+    "simulate_walk",
+    "simulate_batch",
     "state",
     "thrust_acceleration",
     "time_constant",

@@ -12,13 +12,13 @@
 //! docs/model.md gives the measurements behind the choice (convergence orders, foot slip,
 //! accuracy against fine-step runs).
 
-use crate::dynamics::{BodyForce, Inputs, Model, Vec10};
+use crate::dynamics::{BodyForce, Inputs, MassFactor, Model, Prepared, Servo, Vec10};
 use crate::error::{HarpyError, Result};
 use crate::ground::{self, ActiveFoot, ContactMat, ContactVec, MAX_ROWS};
 use crate::kinematics::{Chain, LEFT, RIGHT, generalized_force, point_velocity_body};
 use crate::so3;
 use crate::state::{PHI_K, State};
-use nalgebra::{Cholesky, Vector3};
+use nalgebra::Vector3;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
@@ -140,15 +140,19 @@ fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -
 }
 
 /// M̃⁻¹ Aᵀ (one column per active row) and the Delassus matrix G = A M̃⁻¹ Aᵀ.
-fn delassus(chol: &Cholesky<f64, nalgebra::Const<10>>, rows: &ContactRows) -> ([Vec10; MAX_ROWS], ContactMat) {
+fn delassus(chol: &MassFactor, rows: &ContactRows) -> ([Vec10; MAX_ROWS], ContactMat) {
     let n = 3 * rows.n_feet;
     let mut minv_at = [Vec10::zeros(); MAX_ROWS];
+    // Three right-hand sides per foot, solved together.
+    for k in 0..rows.n_feet {
+        let cols = chol.solve_many(&[rows.a[3 * k], rows.a[3 * k + 1], rows.a[3 * k + 2]]);
+        for j in 0..3 {
+            minv_at[3 * k + j] = Vec10::from(cols[j]);
+        }
+    }
     let mut g = ContactMat::zeros();
     for i in 0..n {
-        minv_at[i] = chol.solve(&Vec10::from_column_slice(&rows.a[i]));
-    }
-    for i in 0..n {
-        let ai = Vec10::from_column_slice(&rows.a[i]);
+        let ai = Vec10::from(rows.a[i]);
         for j in i..n {
             let v = ai.dot(&minv_at[j]);
             g[(i, j)] = v;
@@ -174,9 +178,30 @@ impl Stepper {
 
     /// Advances x by one step with inputs held (zero-order hold) and extra body forces.
     pub fn step(&self, model: &Model, x: &State, u: &Inputs, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
+        self.step_with_servo(model, x, u, None, ext)
+    }
+
+    /// As `step`, with joint servos integrated along (see `Servo`).
+    pub fn step_with_servo(&self, model: &Model, x: &State, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
+        match self.method {
+            Method::Rk4 => {
+                let out = rk4_step(model, x, u, servo, ext, self.dt)?;
+                check_state(&out.0)?;
+                Ok(out)
+            }
+            Method::SemiImplicit => {
+                let prep = model.prepare(x).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+                self.step_prepared(model, x, &prep, u, servo, ext)
+            }
+        }
+    }
+
+    /// As `step_with_servo`, reusing kinematics and mass matrix already computed at x (the
+    /// closed loop shares them with the controller). RK4 uses them for its first stage only.
+    pub fn step_prepared(&self, model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
         let out = match self.method {
-            Method::Rk4 => rk4_step(model, x, u, ext, self.dt),
-            Method::SemiImplicit => semi_implicit_step(model, x, u, ext, self.dt),
+            Method::Rk4 => rk4_step(model, x, u, servo, ext, self.dt),
+            Method::SemiImplicit => semi_implicit_step(model, x, prep, u, servo, ext, self.dt),
         }?;
         check_state(&out.0)?;
         Ok(out)
@@ -201,7 +226,7 @@ fn chart_state(x0: &State, y: &Chart) -> State {
     }
 }
 
-fn rk4_step(model: &Model, x0: &State, u: &Inputs, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
+fn rk4_step(model: &Model, x0: &State, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
     let stiff = rk4_stability_bound(model, x0);
     if let Some(bound) = stiff {
         if h > bound {
@@ -216,7 +241,11 @@ fn rk4_step(model: &Model, x0: &State, u: &Inputs, ext: &[BodyForce], h: f64) ->
     y0[18..24].copy_from_slice(&x0.qd);
     let f = |y: &Chart| -> std::result::Result<(Chart, [Vector3<f64>; 2]), StepFailure> {
         let x = chart_state(x0, y);
-        let r = model.forward(&x, u, None, ext).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+        let u = match servo {
+            Some(s) => s.apply(u, &x),
+            None => *u,
+        };
+        let r = model.forward(&x, &u, None, ext).map_err(|e| StepFailure::Diverged(e.to_string()))?;
         let th = Vector3::new(y[0], y[1], y[2]);
         let thd = so3::right_jacobian_inv(&th) * x.w;
         let mut d: Chart = [0.0; 24];
@@ -257,7 +286,7 @@ pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
     if rows.n_feet == 0 {
         return None;
     }
-    let chol = Cholesky::new(model.mass_matrix_body(&fr))?;
+    let chol = MassFactor::new(&model.mass_matrix_body(&fr))?;
     let (_, g) = delassus(&chol, &rows);
     let mut lam_max: f64 = 0.0;
     for k in 0..rows.n_feet {
@@ -274,19 +303,42 @@ pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
     if lam_max > 0.0 { Some(2.785 / lam_max) } else { None }
 }
 
-fn semi_implicit_step(model: &Model, x: &State, u: &Inputs, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
-    let fr = model.frame(x);
-    let chol = Cholesky::new(model.mass_matrix_body(&fr))
-        .ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
+fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
+    let fr = &prep.frame;
+    let mut mass = prep.mass;
+    let mut u = *u;
+    let mut knee_acc = [u.joint[4], u.joint[5]];
+    if let Some(sv) = servo {
+        // Implicit servo: with q⁺ = q + h q̇⁺, q̇⁺ = q̇ + h a the servo output is
+        // s0 − c h a, c = kp h + kd; the −c h a part moves into the mass matrix diagonal.
+        for k in 0..6 {
+            let c = sv.kp[k] * h + sv.kd[k];
+            let s0 = -sv.kp[k] * (x.q[k] + h * x.qd[k] - sv.q_ref[k]) - sv.kd[k] * (x.qd[k] - sv.qd_ref[k]);
+            if k < 4 {
+                mass[(6 + k, 6 + k)] += c * h;
+                u.joint[k] += s0;
+            } else {
+                knee_acc[k - 4] = (u.joint[k] + s0) / (1.0 + c * h);
+            }
+        }
+    }
+    let servo_chol;
+    let chol = match servo {
+        None => &prep.chol,
+        Some(_) => {
+            servo_chol = MassFactor::new(&mass).ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
+            &servo_chol
+        }
+    };
     let no_ground = [Vector3::zeros(); 2];
-    let rhs0 = model.input_forces_body(x, &fr, u, &no_ground, ext) - model.bias_body(x, &fr);
+    let rhs0 = model.input_forces_body(x, fr, &u, &no_ground, ext) - prep.bias;
     let mut acc = chol.solve(&rhs0);
-    let knee_rate = [x.qd[PHI_K[0]] + h * u.joint[4], x.qd[PHI_K[1]] + h * u.joint[5]];
+    let knee_rate = [x.qd[PHI_K[0]] + h * knee_acc[0], x.qd[PHI_K[1]] + h * knee_acc[1]];
 
     let rows = contact_rows(model, x, &fr.kin);
     let mut info = StepInfo::default();
     if rows.n_feet > 0 {
-        let (minv_at, g) = delassus(&chol, &rows);
+        let (minv_at, g) = delassus(chol, &rows);
         // Free end-of-step foot velocities (the step's frame: ṽ⁺ = ṽ + h ã).
         let vb = x.r.transpose() * x.pd;
         let w1 = x.w + Vector3::new(acc[0], acc[1], acc[2]) * h;

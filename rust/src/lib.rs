@@ -4,7 +4,9 @@
 //!
 //! The core is plain Rust; the pyo3 binding layer lives in `py/` behind the `python` feature.
 
+pub mod batch;
 pub mod capture_point;
+pub mod control;
 pub mod dynamics;
 pub mod error;
 pub mod ground;
@@ -12,6 +14,7 @@ pub mod integrate;
 pub mod kinematics;
 pub mod params;
 pub mod pose;
+pub mod record;
 pub mod rom;
 pub mod sim;
 pub mod so3;

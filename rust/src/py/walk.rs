@@ -1,0 +1,234 @@
+//! Closed-loop walking from Python: `_core.simulate_walk_raw` returns a dict of numpy arrays
+//! that `harpy_rs.walk.WalkResult` wraps; `_core.controller_defaults` is the single source of
+//! the controller's default settings.
+
+use super::arrays::{array, fixed};
+use super::errors::{IntoPyResult, input_err, to_py};
+use super::model::{PyTerrain, pushes_from};
+use super::params::PyParams;
+use crate::control::ControllerConfig;
+use crate::dynamics::Model;
+use crate::error::HarpyError;
+use crate::integrate::Method;
+use crate::record::WalkRecord;
+use crate::sim::{Status, WalkSettings, simulate_walk};
+use crate::state::{NX, State};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+/// The controller's defaults as a dict (field → value).
+#[pyfunction]
+pub fn controller_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let c = ControllerConfig::default();
+    for name in ControllerConfig::FIELDS {
+        let v = c.get(name).unwrap_or(f64::NAN);
+        if *name == "first_swing" {
+            d.set_item(*name, v as i64)?;
+        } else {
+            d.set_item(*name, v)?;
+        }
+    }
+    Ok(d)
+}
+
+pub fn config_from(d: Option<&Bound<'_, PyDict>>) -> PyResult<ControllerConfig> {
+    let mut c = ControllerConfig::default();
+    if let Some(d) = d {
+        for (k, v) in d.iter() {
+            let name: String = k.extract().map_err(|_| input_err("config key", "a string", k.repr().map(|r| r.to_string()).unwrap_or_default()))?;
+            let value: f64 = v.extract().map_err(|_| input_err(format!("config.{name}"), "a number", v.repr().map(|r| r.to_string()).unwrap_or_default()))?;
+            c.set(&name, value).py()?;
+        }
+    }
+    c.validate().py()?;
+    Ok(c)
+}
+
+fn bools<'py>(py: Python<'py>, v: Vec<bool>) -> Bound<'py, PyArray1<bool>> {
+    PyArray1::from_vec(py, v)
+}
+
+fn record_to_dict<'py>(py: Python<'py>, rec: WalkRecord) -> PyResult<Bound<'py, PyDict>> {
+    let n = rec.len();
+    let d = PyDict::new(py);
+    d.set_item("t", array(py, rec.t, &[n])?)?;
+    d.set_item("x", array(py, rec.x, &[n, NX])?)?;
+    d.set_item("u_joint", array(py, rec.u_joint, &[n, 6])?)?;
+    d.set_item("knee_torque", array(py, rec.knee_torque, &[n, 2])?)?;
+    d.set_item("u_thrust", array(py, rec.u_thrust, &[n, 6])?)?;
+    d.set_item("thrust_requested", array(py, rec.thrust_requested, &[n, 6])?)?;
+    d.set_item("thrust_saturated", bools(py, rec.thrust_saturated))?;
+    d.set_item("u_ground", array(py, rec.u_ground, &[n, 6])?)?;
+    d.set_item("cop", array(py, rec.cop, &[n, 3])?)?;
+    d.set_item("cop_valid", bools(py, rec.cop_valid))?;
+    d.set_item("capture_point", array(py, rec.capture_point, &[n, 2])?)?;
+    d.set_item("target", array(py, rec.target, &[n, 3])?)?;
+    d.set_item("omega", array(py, rec.omega, &[n])?)?;
+    d.set_item("stance", PyArray1::from_vec(py, rec.stance))?;
+    d.set_item("phase", PyArray1::from_vec(py, rec.phase))?;
+    d.set_item("progress", array(py, rec.progress, &[n])?)?;
+    let m = rec.touchdowns.len();
+    d.set_item("touchdown_t", array(py, rec.touchdowns.iter().map(|e| e.t).collect(), &[m])?)?;
+    d.set_item("touchdown_foot", PyArray1::from_vec(py, rec.touchdowns.iter().map(|e| e.foot as i64).collect()))?;
+    d.set_item("touchdown_position", array(py, rec.touchdowns.iter().flat_map(|e| e.position.as_slice().to_vec()).collect(), &[m, 3])?)?;
+    d.set_item("touchdown_state", array(py, rec.touchdowns.iter().flat_map(|e| e.state.to_vec()).collect(), &[m, NX])?)?;
+    let sm = &rec.summary;
+    let summary = PyDict::new(py);
+    for (k, v) in [
+        ("settle", sm.settle),
+        ("mean_speed", sm.mean_speed),
+        ("lateral_drift_max", sm.lateral_drift_max),
+        ("step_time_mean", sm.step_time_mean),
+        ("step_length_mean", sm.step_length_mean),
+        ("cost_of_transport", sm.cost_of_transport),
+        ("thrust_impulse_per_m", sm.thrust_impulse_per_m),
+        ("stride_change_last", sm.stride_change_last),
+        ("foot_slip_max", sm.foot_slip_max),
+        ("foot_slip_mean", sm.foot_slip_mean),
+        ("peak_hip_torque", sm.peak_hip_torque),
+        ("peak_knee_torque", sm.peak_knee_torque),
+        ("peak_thrust", sm.peak_thrust),
+        ("thrust_saturated_fraction", sm.thrust_saturated_fraction),
+        ("peak_ground_force", sm.peak_ground_force),
+    ] {
+        summary.set_item(k, v)?;
+    }
+    summary.set_item("converged_at", sm.converged_at)?;
+    d.set_item("summary", summary)?;
+    let a = &rec.analysis;
+    let np_ = a.poincare_t.len();
+    d.set_item("poincare_t", array(py, a.poincare_t.clone(), &[np_])?)?;
+    d.set_item("poincare_state", array(py, a.poincare.iter().flatten().copied().collect(), &[np_, crate::record::REDUCED_DIM])?)?;
+    d.set_item("stride_change", array(py, a.stride_change.clone(), &[a.stride_change.len()])?)?;
+    d.set_item("step_slip", array(py, a.foot_slip.clone(), &[a.foot_slip.len()])?)?;
+    let ns = a.step_t.len();
+    d.set_item("step_t", array(py, a.step_t.clone(), &[ns])?)?;
+    d.set_item("step_foot", PyArray1::from_vec(py, a.step_foot.iter().map(|f| *f as i64).collect()))?;
+    d.set_item("step_position", array(py, a.step_position.iter().flat_map(|p| p.as_slice().to_vec()).collect(), &[ns, 3])?)?;
+    d.set_item("status", rec.status.name())?;
+    d.set_item("message", rec.message)?;
+    d.set_item("t_end", rec.t_end)?;
+    d.set_item("steps", rec.steps)?;
+    Ok(d)
+}
+
+/// Runs the walking controller in closed loop (GIL released). Arguments are validated here;
+/// falls and blow-ups end the run with a status, they do not raise.
+#[pyfunction]
+#[pyo3(signature = (params, x0, config, duration, dt, method, pushes, record_every, terrain = None, settle = 5.0))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_walk_raw<'py>(
+    py: Python<'py>,
+    params: PyRef<'py, PyParams>,
+    x0: &Bound<'py, PyAny>,
+    config: Option<&Bound<'py, PyDict>>,
+    duration: f64,
+    dt: f64,
+    method: &str,
+    pushes: Option<&Bound<'py, PyAny>>,
+    record_every: usize,
+    terrain: Option<PyRef<'py, PyTerrain>>,
+    settle: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let model = Model::new(params.inner, terrain.map(|t| t.inner).unwrap_or_default()).py()?;
+    let x = State::from_slice("x0", &fixed::<NX>(x0, "x0", &[NX])?).py()?;
+    let cfg = config_from(config)?;
+    let settings = WalkSettings { duration, dt, method: Method::parse(method).py()?, record_every, settle };
+    let pushes = pushes_from(pushes)?;
+    let rec = py
+        .detach(|| {
+            let mut interrupt = || Python::attach(|py| py.check_signals().is_err());
+            simulate_walk(&model, &x, &cfg, &settings, &pushes, &mut interrupt)
+        })
+        .py()?;
+    if rec.status == Status::Interrupted {
+        return Err(to_py(HarpyError::Interrupted));
+    }
+    record_to_dict(py, rec)
+}
+
+fn spec_from(py: Python<'_>, i: usize, d: &Bound<'_, PyDict>) -> PyResult<crate::batch::RunSpec> {
+    let field = |name: &str| format!("runs[{i}].{name}");
+    let get = |name: &str| d.get_item(name);
+    let params: PyRef<'_, PyParams> = match get("params")? {
+        Some(p) => p.extract().map_err(|_| input_err(field("params"), "a harpy_rs.Params", "another type"))?,
+        None => Bound::new(py, PyParams { inner: crate::params::Params::harpy() })?.borrow(),
+    };
+    let terrain = match get("terrain")? {
+        Some(t) if !t.is_none() => t.extract::<PyRef<'_, PyTerrain>>().map_err(|_| input_err(field("terrain"), "a harpy_rs.Terrain", "another type"))?.inner,
+        _ => Default::default(),
+    };
+    let model = Model::new(params.inner, terrain).py()?;
+    let x0 = match get("x0")? {
+        Some(x) => State::from_slice(&field("x0"), &fixed::<NX>(&x, &field("x0"), &[NX])?).py()?,
+        None => return Err(input_err(field("x0"), "an initial state (30,)", "nothing")),
+    };
+    let config = match get("config")? {
+        Some(c) if !c.is_none() => config_from(Some(c.cast::<PyDict>().map_err(|_| input_err(field("config"), "a dict", "another type"))?))?,
+        _ => ControllerConfig::default(),
+    };
+    let num = |name: &str, default: f64| -> PyResult<f64> {
+        match get(name)? {
+            Some(v) => v.extract::<f64>().map_err(|_| input_err(field(name), "a number", "another type")),
+            None => Ok(default),
+        }
+    };
+    let method = match get("method")? {
+        Some(m) => Method::parse(&m.extract::<String>()?).py()?,
+        None => Method::SemiImplicit,
+    };
+    let record_every = match get("record_every")? {
+        Some(v) => v.extract::<usize>().map_err(|_| input_err(field("record_every"), "an integer >= 0", "another value"))?,
+        None => 0,
+    };
+    let settings = WalkSettings { duration: num("duration", 10.0)?, dt: num("dt", 1e-3)?, method, record_every, settle: num("settle", 5.0)? };
+    let pushes = pushes_from(get("pushes")?.as_ref())?;
+    Ok(crate::batch::RunSpec { model, x0, config, settings, pushes })
+}
+
+/// Runs many walks on a rayon pool with the GIL released. `runs` is a list of dicts with
+/// keys params, x0, config, duration, dt, method, pushes, settle, record_every (0: summary
+/// only), terrain. Returns one dict per run, in order; Ctrl-C stops the batch promptly.
+#[pyfunction]
+#[pyo3(signature = (runs, threads = None))]
+pub fn simulate_batch_raw<'py>(py: Python<'py>, runs: &Bound<'py, pyo3::types::PyList>, threads: Option<usize>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let mut specs = Vec::with_capacity(runs.len());
+    for (i, item) in runs.iter().enumerate() {
+        let d = item.cast::<PyDict>().map_err(|_| input_err(format!("runs[{i}]"), "a dict", "another type"))?;
+        specs.push(spec_from(py, i, d)?);
+    }
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let results = py.detach(|| {
+        std::thread::scope(|scope| {
+            let worker = scope.spawn(|| crate::batch::run_batch(&specs, threads, &stop));
+            // Signals reach only this (the caller's) thread: poll them while the pool works.
+            while !worker.is_finished() {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+                if Python::attach(|py| py.check_signals().is_err()) {
+                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
+            }
+            worker.join()
+        })
+    });
+    let results = match results {
+        Ok(r) => r.py()?,
+        Err(_) => return Err(to_py(HarpyError::Numerical("a batch worker panicked".into()))),
+    };
+    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(to_py(HarpyError::Interrupted));
+    }
+    results
+        .into_iter()
+        .map(|r| match r {
+            Ok(rec) => record_to_dict(py, rec),
+            Err(e) => {
+                let d = record_to_dict(py, WalkRecord { message: e.to_string(), ..Default::default() })?;
+                d.set_item("status", "error")?;
+                Ok(d)
+            }
+        })
+        .collect()
+}
