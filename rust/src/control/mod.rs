@@ -439,7 +439,7 @@ impl Controller {
             let t_step = self.current_step_time();
             if elapsed <= 0.85 * t_step {
                 let pivot = Vector2::new(feet[stance].x, feet[stance].y) - bias;
-                let xi_t = placement::predicted_capture_point(&Vector2::new(c.x, c.y), &Vector2::new(cv.x, cv.y), &pivot, omega, t_step - elapsed, &a_t);
+                let xi_t = placement::predicted_capture_point(&Vector2::new(c.x, c.y), &Vector2::new(cv.x, cv.y), &pivot, cfg.z0, p.g - lift_now / mass, t_step - elapsed, &a_t);
                 let lateral = if swing == RIGHT { cfg.step_width } else { -cfg.step_width };
                 let step_len = cfg.speed * cfg.step_time + self.correction.x;
                 let b = placement::periodic_offset(step_len, lateral, omega, cfg.step_time);

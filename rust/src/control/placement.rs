@@ -11,12 +11,12 @@
 //! ahead of the pivot the LIP assumes, so the foot goes d further forward (and −M_x/F_z
 //! sideways).
 
+use crate::capture_point::PlanarLip;
 use nalgebra::Vector2;
 
 /// ω' of the thrust-lightened pendulum; None if the thrust carries the whole weight.
 pub fn omega(g: f64, lift: f64, mass: f64, z0: f64) -> Option<f64> {
-    let g_eff = g - lift / mass;
-    if g_eff > 0.0 && z0 > 0.0 { Some((g_eff / z0).sqrt()) } else { None }
+    PlanarLip::new(z0, g - lift / mass, 0.0).ok().map(|l| l.omega())
 }
 
 /// Sagittal and frontal offsets b of the periodic gait (heading frame).
@@ -25,14 +25,17 @@ pub fn periodic_offset(step_length: f64, lateral_step: f64, omega: f64, step_tim
     Vector2::new(step_length / (e - 1.0), lateral_step / (1.0 + e))
 }
 
-/// Capture point ξ predicted at the end of the step, `remaining` seconds ahead, for CoM
-/// position/velocity (horizontal, heading frame) about the effective pivot, with a horizontal
-/// thrust acceleration `a_t` held over the step: ẍ = ω²(x − p) + a_t moves the pendulum's
-/// equilibrium to p − a_t/ω² (the x* of docs/capture_point.md), about which ξ diverges.
-pub fn predicted_capture_point(com: &Vector2<f64>, com_vel: &Vector2<f64>, pivot: &Vector2<f64>, omega: f64, remaining: f64, a_t: &Vector2<f64>) -> Vector2<f64> {
-    let xi = com + com_vel / omega;
-    let eq = pivot - a_t / (omega * omega);
-    eq + (xi - eq) * (omega * remaining.max(0.0)).exp()
+/// Capture point ξ = c + ċ/ω' predicted at the end of the step, `remaining` seconds ahead,
+/// for the CoM (horizontal, heading frame) on the pendulum about `pivot` with a horizontal
+/// thrust acceleration `a_t` held over the step (the planar LIP of capture_point.rs per axis:
+/// its equilibrium x* = −a_t z0/g' is where ξ diverges from).
+pub fn predicted_capture_point(com: &Vector2<f64>, com_vel: &Vector2<f64>, pivot: &Vector2<f64>, z0: f64, g_eff: f64, remaining: f64, a_t: &Vector2<f64>) -> Vector2<f64> {
+    let axis = |k: usize| {
+        let lip = PlanarLip::new_unchecked(z0, g_eff, a_t[k]);
+        let (x, xd) = lip.state_at(com[k] - pivot[k], com_vel[k], remaining.max(0.0));
+        pivot[k] + x + xd * lip.time_constant()
+    };
+    Vector2::new(axis(0), axis(1))
 }
 
 #[cfg(test)]
