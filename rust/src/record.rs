@@ -141,6 +141,10 @@ pub struct WalkSummary {
     pub peak_thrust: f64,
     pub thrust_saturated_fraction: f64,
     pub peak_ground_force: f64,
+    /// The same peaks from `settle` on only (a push study sets settle to the push's start).
+    pub late_peak_hip_torque: f64,
+    pub late_peak_knee_torque: f64,
+    pub late_peak_ground_force: f64,
 }
 
 /// Per-step results behind the summary.
@@ -170,6 +174,7 @@ pub struct SummaryAccumulator {
     work: f64,
     impulse: f64,
     peaks: [f64; 4],
+    late_peaks: [f64; 3],
     saturated: usize,
     ticks: usize,
     /// Per foot: (contact start position, max deviation, ticks in contact).
@@ -192,6 +197,7 @@ impl SummaryAccumulator {
             work: 0.0,
             impulse: 0.0,
             peaks: [0.0; 4],
+            late_peaks: [0.0; 3],
             saturated: 0,
             ticks: 0,
             contact: [None, None],
@@ -231,6 +237,11 @@ impl SummaryAccumulator {
         let grf = applied[0].z.abs().max(applied[1].z.abs());
         for (p, v) in self.peaks.iter_mut().zip([hip, knee, thrust, grf]) {
             *p = p.max(v);
+        }
+        if t >= self.settle_at {
+            for (p, v) in self.late_peaks.iter_mut().zip([hip, knee, grf]) {
+                *p = p.max(v);
+            }
         }
         self.saturated += out.thrust.saturated as usize;
         self.ticks += 1;
@@ -324,6 +335,9 @@ impl SummaryAccumulator {
             peak_thrust: self.peaks[2],
             thrust_saturated_fraction: if self.ticks > 0 { self.saturated as f64 / self.ticks as f64 } else { 0.0 },
             peak_ground_force: self.peaks[3],
+            late_peak_hip_torque: self.late_peaks[0],
+            late_peak_knee_torque: self.late_peaks[1],
+            late_peak_ground_force: self.late_peaks[2],
         };
         (summary, self.steps)
     }

@@ -92,6 +92,9 @@ fn record_to_dict<'py>(py: Python<'py>, rec: WalkRecord) -> PyResult<Bound<'py, 
         ("peak_thrust", sm.peak_thrust),
         ("thrust_saturated_fraction", sm.thrust_saturated_fraction),
         ("peak_ground_force", sm.peak_ground_force),
+        ("late_peak_hip_torque", sm.late_peak_hip_torque),
+        ("late_peak_knee_torque", sm.late_peak_knee_torque),
+        ("late_peak_ground_force", sm.late_peak_ground_force),
     ] {
         summary.set_item(k, v)?;
     }
