@@ -122,6 +122,12 @@ pub fn implicit_contact(
             pieces[3 * i + k] = if u > eps { Piece::SlidePos } else if u < -eps { Piece::SlideNeg } else { Piece::Stick };
         }
     }
+    // Each foot's normal force from its own law alone: λ = s − c min(u, 0), u = u_free + h G_nn λ.
+    let mut normal_ref = [0.0; 2];
+    for (k, f) in feet.iter().enumerate() {
+        let (u0, gnn) = (u_free[3 * k], g[(3 * k, 3 * k)]);
+        normal_ref[k] = if u0 + h * gnn * f.spring < 0.0 { (f.spring - p.k_gd * u0) / (1.0 + p.k_gd * h * gnn) } else { f.spring };
+    }
     let mut iters = 0;
     loop {
         iters += 1;
@@ -130,17 +136,21 @@ pub fn implicit_contact(
         let mut rhs = [0.0; MAX_ROWS];
         for i in 0..n {
             let foot = &feet[i / 3];
-            let ln = lam[3 * (i / 3)].max(0.0);
             let mu = if i % 3 == 0 { 0.0 } else { foot.mu[i % 3 - 1] };
             // Sliding rows are linear in the normal force too (λ_t ± μ λ_n + μ_v u = 0), so it
-            // enters as an unknown; a sticking row uses the last iterate's λ_n, to which it is
-            // insensitive (its slip is below ε whatever λ_n).
+            // enters as an unknown. A sticking row's slope μ λ_n/ε uses an estimate of the
+            // normal force fixed before the iteration (the foot's own normal law with its
+            // Delassus diagonal, damper included: at touchdown the damper carries most of the
+            // load): the slip stays below ε whatever the slope, and with fixed coefficients every
+            // piece is linear, so the iteration ends exactly when the pieces are consistent (no
+            // tolerance: the step is a smooth function of the state within a piece, which the
+            // Poincaré analysis's finite differences rely on).
             let (a, b, c, coupling) = match pieces[i] {
                 Piece::Compress => (p.k_gd, 1.0, foot.spring, 0.0),
                 Piece::Rebound => (0.0, 1.0, foot.spring, 0.0),
                 // Frictionless exact-sign row: no stick constraint, only the viscous term.
-                Piece::Stick if eps == 0.0 && mu * ln <= 0.0 => (p.mu_v, 1.0, 0.0, 0.0),
-                Piece::Stick => (mu * ln + p.mu_v * eps, eps, 0.0, 0.0),
+                Piece::Stick if eps == 0.0 && mu * normal_ref[i / 3] <= 0.0 => (p.mu_v, 1.0, 0.0, 0.0),
+                Piece::Stick => (mu * normal_ref[i / 3] + p.mu_v * eps, eps, 0.0, 0.0),
                 Piece::SlidePos => (p.mu_v, 1.0, 0.0, mu),
                 Piece::SlideNeg => (p.mu_v, 1.0, 0.0, -mu),
             };
@@ -182,11 +192,8 @@ pub fn implicit_contact(
                 changed = true;
             }
         }
-        // Sticking rows used the last iterate's normal force; their slip depends on it only
-        // through ε/(μ λ_n) ≪ h G, so a relative change below 1e-6 leaves them converged.
-        let normal_moved = (0..n).any(|i| pieces[i] == Piece::Stick && (new_lam[3 * (i / 3)] - lam[3 * (i / 3)]).abs() > 1e-6 * (1.0 + lam[3 * (i / 3)].abs()));
         lam = new_lam;
-        if !changed && !normal_moved {
+        if !changed {
             return (lam, iters);
         }
         if iters >= MAX_ITER {

@@ -5,6 +5,7 @@
 //! The core is plain Rust; the pyo3 binding layer lives in `py/` behind the `python` feature.
 
 pub mod batch;
+pub mod capture_point;
 pub mod control;
 pub mod dynamics;
 pub mod error;
@@ -12,6 +13,7 @@ pub mod ground;
 pub mod integrate;
 pub mod kinematics;
 pub mod params;
+pub mod poincare;
 pub mod pose;
 pub mod record;
 pub mod rom;

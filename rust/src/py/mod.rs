@@ -2,6 +2,7 @@
 //! about Python.
 
 mod arrays;
+mod capture_point;
 mod errors;
 mod model;
 mod params;
@@ -41,6 +42,7 @@ fn standing_state<'py>(py: Python<'py>, params: Option<PyRef<'py, params::PyPara
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
+    capture_point::register(m)?;
     m.add_class::<params::PyParams>()?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<model::PyTerrain>()?;
@@ -52,6 +54,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(walk::simulate_walk_raw, m)?)?;
     m.add_function(wrap_pyfunction!(walk::controller_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(walk::simulate_batch_raw, m)?)?;
+    m.add_function(wrap_pyfunction!(walk::limit_cycle_raw, m)?)?;
     m.add("STATE_LAYOUT", state_layout(m.py())?)?;
     m.add("STATE_SIZE", crate::state::NX)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
