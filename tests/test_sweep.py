@@ -126,6 +126,14 @@ def test_file_has_one_sorted_row_a_run_with_parameters_seed_metrics_and_metadata
     assert [a["key"] for a in m["grid"]["axes"]] == ["thrust_fraction", "mu_s", "pushes", "seed"]
 
 
+def test_every_parameter_setting_and_metric_has_a_unit() -> None:
+    # A field added to Params, ControllerConfig or the walk summary must get its unit here.
+    metrics = [k for k in hr.simulate_batch([{}], duration=0.0)[0].summary_data if k != "settle"]
+    missing = [k for k in [*sweep_mod.PARAM_FIELDS, *sweep_mod.CONFIG_FIELDS, *metrics]
+               if k not in sweep_mod._PARAM_UNITS and k not in sweep_mod._CONFIG_UNITS and k not in sweep_mod._OTHER_UNITS]
+    assert missing == []
+
+
 def test_a_row_is_the_run_done_alone(reference: Path) -> None:
     res = hr.read_sweep(reference)
     rows = res.table.to_pylist()

@@ -163,7 +163,8 @@ _CONFIG_UNITS = {
     "swing_kp": "1/s^2", "swing_kd": "1/s", "knee_kp": "1/s^2", "knee_kd": "1/s", "stance_knee_kp": "1/s^2", "stance_knee_kd": "1/s",
     "roll_kp": "N*m/rad", "roll_kd": "N*m*s/rad", "yaw_kp": "N*m/rad", "yaw_kd": "N*m*s/rad", "speed_ki": "1/s", "lateral_kp": "1",
     "placement_gain": "1", "max_step": "m", "min_width": "m", "max_width": "m", "first_step_fraction": "1",
-    "fall_height_fraction": "1", "fall_tilt": "rad", "first_swing": "0 left, 1 right",
+    "fall_height_fraction": "1", "fall_tilt": "rad", "first_swing": "0 left, 1 right", "touchdown_depth": "m", "touchdown_force": "N",
+    "thrust_tilt_gain": "rad/m", "thrust_tilt_max": "rad",
 }
 _OTHER_UNITS = {
     "run_id": "index in the expanded grid", "preset": "name", "pushes": "force N (inertial), point m (body frame from p_B), t0 s, duration s",
@@ -173,7 +174,8 @@ _OTHER_UNITS = {
     "mean_speed": "m/s", "lateral_drift_max": "m", "step_time_mean": "s", "step_length_mean": "m", "cost_of_transport": "1",
     "thrust_impulse_per_m": "N*s/m", "stride_change_last": "SI (max-norm over the reduced state)", "converged_at": "s",
     "foot_slip_max": "m", "foot_slip_mean": "m", "peak_hip_torque": "N*m", "peak_knee_torque": "N*m", "peak_thrust": "N",
-    "thrust_saturated_fraction": "1", "peak_ground_force": "N",
+    "thrust_saturated_fraction": "1", "peak_ground_force": "N", "late_peak_hip_torque": "N*m", "late_peak_knee_torque": "N*m",
+    "late_peak_ground_force": "N",
 }
 
 
