@@ -74,6 +74,7 @@ class ControllerConfig:
     first_step_fraction: float = _d("first_step_fraction")
     fall_height_fraction: float = _d("fall_height_fraction")
     fall_tilt: float = _d("fall_tilt")  #: rad
+    fall_flight_time: float = _d("fall_flight_time")  #: s with no foot on the ground
     first_swing: int = _d("first_swing")  #: 0 left, 1 right
 
     def replace(self, **changes: Any) -> ControllerConfig:

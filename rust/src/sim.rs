@@ -387,7 +387,7 @@ impl<'m> ClosedLoop<'m> {
 
     /// The controller's fall test at the current state.
     pub fn fallen(&self) -> Option<String> {
-        self.ctrl.fallen(self.model, &self.x, &self.prep)
+        self.ctrl.fallen(self.model, &self.x, &self.prep, self.time())
     }
 }
 

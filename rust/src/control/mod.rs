@@ -107,8 +107,12 @@ pub struct ControllerConfig {
     pub first_step_fraction: f64,
     /// Fall: CoM below this fraction of z0 ...
     pub fall_height_fraction: f64,
-    /// ... or body tilt above this angle, rad.
+    /// ... or body tilt above this angle, rad ...
     pub fall_tilt: f64,
+    /// ... or no foot on the ground for longer than this, s (after the first landing): the
+    /// gait has no flight phase, so a robot in the air this long has been thrown off its gait
+    /// (a run-away after a push the steps could not catch), not walking.
+    pub fall_flight_time: f64,
     /// The leg that takes the first step (0 left, 1 right).
     pub first_swing: usize,
 }
@@ -159,6 +163,7 @@ impl Default for ControllerConfig {
             first_step_fraction: 0.6,
             fall_height_fraction: 0.5,
             fall_tilt: 60f64.to_radians(),
+            fall_flight_time: 0.35,
             first_swing: LEFT,
         }
     }
@@ -176,6 +181,7 @@ impl ControllerConfig {
             ("max_width", self.max_width),
             ("first_step_fraction", self.first_step_fraction),
             ("fall_tilt", self.fall_tilt),
+            ("fall_flight_time", self.fall_flight_time),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -264,7 +270,7 @@ macro_rules! config_fields {
     };
 }
 
-config_fields!(speed, thrust_fraction, step_time, step_width, z0, swing_height, touchdown_speed, touchdown_depth, min_swing_fraction, touchdown_force, max_swing_fraction, double_support, settle_time, thrust_ramp, height_omega, control_dt, stance_kp, stance_kd, swing_kp, swing_kd, knee_kp, knee_kd, stance_knee_kp, stance_knee_kd, roll_kp, roll_kd, yaw_kp, yaw_kd, speed_ki, lateral_kp, placement_gain, thrust_tilt_gain, thrust_tilt_max, max_step, min_width, max_width, first_step_fraction, fall_height_fraction, fall_tilt);
+config_fields!(speed, thrust_fraction, step_time, step_width, z0, swing_height, touchdown_speed, touchdown_depth, min_swing_fraction, touchdown_force, max_swing_fraction, double_support, settle_time, thrust_ramp, height_omega, control_dt, stance_kp, stance_kd, swing_kp, swing_kd, knee_kp, knee_kd, stance_knee_kp, stance_knee_kd, roll_kp, roll_kd, yaw_kp, yaw_kd, speed_ki, lateral_kp, placement_gain, thrust_tilt_gain, thrust_tilt_max, max_step, min_width, max_width, first_step_fraction, fall_height_fraction, fall_tilt, fall_flight_time);
 
 /// Number of controller-memory coordinates in the Poincaré section (`Controller::memory`).
 pub const MEMORY_DIM: usize = 6;
@@ -306,6 +312,8 @@ pub struct Controller {
     /// Pendulum-height reference, m above the ground, and its rate, m/s.
     z_ref: f64,
     zd_ref: f64,
+    /// Last tick with a foot loading the ground (the flight fall test).
+    last_contact: f64,
     pub steps: usize,
 }
 
@@ -335,6 +343,7 @@ impl Controller {
             t_land: None,
             z_ref: c.z,
             zd_ref: 0.0,
+            last_contact: f64::NEG_INFINITY,
             steps: 0,
         })
     }
@@ -353,6 +362,9 @@ impl Controller {
         // Landing: latch each foot's first contact; start the standing timer, the thrust ramp
         // and the height reference when both are down.
         let ground_h = model.terrain.height(c.x, c.y);
+        if ground[LEFT].z > 0.0 || ground[RIGHT].z > 0.0 {
+            self.last_contact = t;
+        }
         for s in [LEFT, RIGHT] {
             if ground[s].z > 0.0 && !self.landed[s] {
                 self.landed[s] = true;
@@ -494,7 +506,11 @@ impl Controller {
             let qd = leg_qd(x, s);
             let e = [q_des[0] - q[0], q_des[1] - q[1]];
             let ed = [qd_des[0] - qd[0], qd_des[1] - qd[1]];
-            if supporting {
+            // A supporting leg whose foot carries no load (thrown into the air) is a free leg:
+            // the stance gains in N·m, sampled at 1 kHz, are unstable on a free leg's small
+            // inertia, so it switches to the free leg's inertia-scaled law.
+            let loaded = ground[s].z > 0.0 || self.t_land.is_none();
+            if supporting && loaded {
                 joint[GAMMA[s]] = cfg.stance_kp * e[0] + cfg.stance_kd * ed[0];
                 joint[PHI_H[s]] = cfg.stance_kp * e[1] + cfg.stance_kd * ed[1];
                 joint[PHI_K[s]] = cfg.stance_knee_kp * (q_des[2] - q[2]) + cfg.stance_knee_kd * (qd_des[2] - qd[2]);
@@ -605,8 +621,12 @@ impl Controller {
         }
     }
 
-    /// Fall test: CoM below `fall_height_fraction` z0 or tilt beyond `fall_tilt`.
-    pub fn fallen(&self, model: &Model, x: &State, prep: &Prepared) -> Option<String> {
+    /// Fall test: CoM below `fall_height_fraction` z0, tilt beyond `fall_tilt`, or airborne
+    /// for longer than `fall_flight_time` at time t.
+    pub fn fallen(&self, model: &Model, x: &State, prep: &Prepared, t: f64) -> Option<String> {
+        if self.t_land.is_some() && t - self.last_contact > self.cfg.fall_flight_time {
+            return Some(format!("no foot on the ground for {:.3} s (thrown off the gait)", t - self.last_contact));
+        }
         let (c, _) = model.com_from(x, &prep.frame.kin);
         let h = c.z - model.terrain.height(c.x, c.y);
         if h < self.cfg.fall_height_fraction * self.cfg.z0 {
