@@ -130,6 +130,15 @@ def test_fall_is_a_status_not_an_exception() -> None:
     assert np.all(np.isfinite(r.x))
 
 
+def test_a_push_too_big_to_catch_is_a_fall_not_a_blow_up() -> None:
+    # 2 N·s just before touchdown: the step is committed, the next ones cannot catch the
+    # capture point, and the robot runs away and trips. Its legs must stay stable in the air
+    # (no "diverged" from the stance gains on an unloaded leg).
+    r = hr.simulate_walk(duration=15.0, pushes=[hr.Push((20.0, 0.0, 0.0), t0=10.15, duration=0.1)])
+    assert r.status == "fallen", r.message
+    assert np.all(np.isfinite(r.x)) and np.abs(r.x[:, 18:]).max() < 100.0
+
+
 def test_walk_is_deterministic() -> None:
     a = hr.simulate_walk(duration=3.0)
     b = hr.simulate_walk(duration=3.0)
