@@ -1,0 +1,392 @@
+"""Type stub of the extension module ``harpy_rs._core`` (the Rust core's pyo3 binding).
+
+Hand-written and checked against the built module by ``python -m mypy.stubtest harpy_rs._core``
+(tests/test_stubs.py). Units are SI throughout; frames and layouts are those of DESIGN.md §2:
+
+* state ``x`` (30,): R_B row-major (9), p_B (3, m), γ_hL, γ_hR, φ_hL, φ_hR, φ_kL, φ_kR (rad),
+  ω_B in the body frame (3, rad/s), ṗ_B (3, m/s), the six joint rates (rad/s) — named slices in
+  ``STATE_LAYOUT`` / ``harpy_rs.state``;
+* accelerations ``a`` (12,): ω̇_B^B (rad/s²), p̈_B (m/s²), γ̈_hL, γ̈_hR, φ̈_hL, φ̈_hR, φ̈_kL, φ̈_kR
+  (rad/s²);
+* ``u_joint`` (6,): τ_PL, τ_PR, τ_HL, τ_HR (N·m), φ̈_kL, φ̈_kR (rad/s²);
+* ``u_thrust`` (6,): f_TL, f_TR (N, inertial); ``u_ground`` (6,): f_FL, f_FR (N, inertial).
+
+Every array method of ``HarpyModel`` takes one state (30,) or a stack (N, 30) and answers with
+one result or a stack (N, …); per-state inputs may be shared (6,) or one row per state (N, 6).
+Inputs are any real array-like (converted to float64); complex, bool, object and string data,
+wrong shapes, NaN/inf and rotations with ‖R_BᵀR_B − I‖ > 1e-9 (or det −1) raise
+``InvalidInputError`` naming the field, the expected and the received value.
+"""
+
+import os
+from typing import Any, ClassVar, Literal, final
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+_F64 = NDArray[np.float64]
+_Method = Literal["rk4", "semi_implicit"]
+_Status = Literal["ok", "diverged", "step_too_large", "fallen", "interrupted"]
+
+__all__ = [
+    "HarpyError",
+    "InvalidParameterError",
+    "InvalidInputError",
+    "NotCapturableError",
+    "NumericalError",
+    "SimulationError",
+    "Params",
+    "HarpyModel",
+    "Terrain",
+    "Push",
+    "Trajectory",
+    "Simulator",
+    "_panic_for_test",
+    "standing_state",
+    "STATE_LAYOUT",
+    "STATE_SIZE",
+    "__version__",
+]
+
+__version__: str
+#: Name → (start, stop) of every named block of the 30-number state vector.
+STATE_LAYOUT: dict[str, tuple[int, int]]
+#: Length of the state vector (30).
+STATE_SIZE: int
+
+# ---- exceptions ---------------------------------------------------------------------------
+
+class HarpyError(ValueError):
+    """Base class of all harpy-rs errors (a ValueError). Messages read
+    ``"<field>: expected <what>, got <value>"``."""
+
+class InvalidParameterError(HarpyError):
+    """A parameter violates a physical rule; the message names the field, the rule and the
+    offending value (e.g. the eigenvalues of a non-positive-definite inertia)."""
+
+class InvalidInputError(HarpyError):
+    """An input has the wrong shape, dtype or value (NaN/inf, a non-orthonormal R_B, dt <= 0,
+    an unknown method name, stacks of different lengths, …)."""
+
+class NotCapturableError(HarpyError):
+    """The pendulum model does not apply (g' <= 0)."""
+
+class NumericalError(HarpyError):
+    """A numerical failure inside the core that is not the caller's fault."""
+
+class SimulationError(HarpyError):
+    """A ``Simulator`` stopped (diverged, or an explicit step too large for the stiff contact).
+
+    The simulator keeps the last good state; the exception carries it."""
+
+    #: Why the run stopped: "diverged" or "step_too_large".
+    status: str
+    #: Time of the last good state, s.
+    t: float
+    #: The last good (finite) state, (30,).
+    state: _F64
+
+# ---- parameters ---------------------------------------------------------------------------
+
+@final
+class Params:
+    """Physical parameters of the Harpy model, frozen (attributes cannot be assigned; use
+    ``replace``). Names are the paper's; vectors and inertias are for the left side (the right
+    side is the mirror image y → −y). Every construction validates: positive masses, symmetric
+    positive-definite inertias (with the triangle inequality), finite lengths, non-negative ground
+    constants, mu_s >= mu_c >= 0, v_s > 0, thrust_max >= 0; a violation raises
+    ``InvalidParameterError`` naming the field.
+
+    ``Params(**overrides)`` is the preset "harpy" with keyword overrides."""
+
+    def __new__(cls, **overrides: Any) -> Params: ...
+    @staticmethod
+    def default() -> Params:
+        """The default parameters: preset "harpy" (the real robot's geometry)."""
+    @staticmethod
+    def preset(name: Literal["harpy", "lab"]) -> Params:
+        """A named preset: "harpy" (= ``default()``) or "lab" (the robot lab's MATLAB values)."""
+    def replace(self, **changes: Any) -> Params:
+        """A validated copy with some fields changed (scalars as numbers, vectors (3,), inertias
+        (3, 3))."""
+    def to_dict(self) -> dict[str, Any]:
+        """All fields as plain Python floats and nested lists (JSON/TOML friendly)."""
+    @staticmethod
+    def from_dict(d: dict[str, Any], base: Literal["harpy", "lab"] = "harpy") -> Params:
+        """From a dict of fields; fields not given come from the preset ``base``. Unknown keys
+        raise ``InvalidInputError``."""
+    @staticmethod
+    def from_toml(path: str | os.PathLike[str]) -> Params:
+        """From a TOML file: fields at the top level or in a ``[params]`` table, with an optional
+        ``preset = "lab"`` key naming the base preset."""
+    @staticmethod
+    def field_names() -> list[str]:
+        """Names of all fields, in a stable order."""
+    @property
+    def total_mass(self) -> float:
+        """Total mass m_b + 2 (m_h + m_k), kg."""
+    @property
+    def g(self) -> float:
+        """Gravitational acceleration, m/s²."""
+    @property
+    def m_b(self) -> float:
+        """Body mass (torso, pelvis motors, thrusters), kg."""
+    @property
+    def m_h(self) -> float:
+        """Hip mass at the sagittal hip joint p_H, per leg, kg."""
+    @property
+    def m_k(self) -> float:
+        """Knee mass at p_K, per leg, kg."""
+    @property
+    def i_b(self) -> _F64:
+        """Body inertia about its CoM in the body frame, (3, 3), kg·m²."""
+    @property
+    def i_h(self) -> _F64:
+        """Hip inertia in the pelvis frame (left leg), (3, 3), kg·m²."""
+    @property
+    def i_k(self) -> _F64:
+        """Knee inertia in the thigh frame (left leg), (3, 3), kg·m²."""
+    @property
+    def l1(self) -> _F64:
+        """Body CoM → frontal hip joint p_P, body frame (left), (3,), m."""
+    @property
+    def l2(self) -> _F64:
+        """Frontal → sagittal hip joint, pelvis frame (left), (3,), m."""
+    @property
+    def l3(self) -> _F64:
+        """Sagittal hip joint → knee, thigh frame (left), (3,), m."""
+    @property
+    def lt(self) -> _F64:
+        """Body CoM → thruster, body frame (left), (3,), m."""
+    @property
+    def l4a(self) -> float:
+        """Linkage crank: radius of the foot's circle about the knee-fixed centre, m."""
+    @property
+    def l4b(self) -> float:
+        """Offset of that centre below the knee in the thigh frame, m."""
+    @property
+    def k_gp(self) -> float:
+        """Ground spring, N/m."""
+    @property
+    def k_gd(self) -> float:
+        """Ground damper while compressing (zero on rebound), N·s/m."""
+    @property
+    def mu_c(self) -> float:
+        """Coulomb friction coefficient (dimensionless)."""
+    @property
+    def mu_s(self) -> float:
+        """Static (Stribeck peak) friction coefficient (dimensionless)."""
+    @property
+    def mu_v(self) -> float:
+        """Viscous friction, N·s/m (not scaled by the normal force)."""
+    @property
+    def v_s(self) -> float:
+        """Stribeck velocity, m/s."""
+    @property
+    def friction_eps(self) -> float:
+        """Width of the sign function's regularisation sgn(v) ≈ clamp(v/ε, −1, 1), m/s;
+        0 is the seed's exact sign."""
+    @property
+    def thrust_max(self) -> float:
+        """Bound on the norm of each thruster's force, N."""
+    def to_urdf(self, path: str | os.PathLike[str]) -> None:
+        """Writes the model as URDF (implemented in ``harpy_rs.export``)."""
+    def to_mjcf(self, path: str | os.PathLike[str]) -> None:
+        """Writes the model as MJCF for MuJoCo (implemented in ``harpy_rs.export``)."""
+    def __eq__(self, other: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]: ...
+
+# ---- terrain, pushes ----------------------------------------------------------------------
+
+@final
+class Terrain:
+    """Ground height under the feet (frozen). Build with ``Terrain.flat`` or ``Terrain.slope``."""
+
+    @staticmethod
+    def flat(height: float = 0.0) -> Terrain:
+        """Horizontal ground z = height (m); the default terrain is ``flat(0.0)``."""
+    @staticmethod
+    def slope(slope_x: float = 0.0, slope_y: float = 0.0, height: float = 0.0) -> Terrain:
+        """Plane z = height + slope_x·x + slope_y·y (slopes dz/dx, dz/dy, dimensionless; m)."""
+    def height(self, x: float, y: float) -> float:
+        """Ground height at (x, y), m."""
+    def __eq__(self, other: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class Push:
+    """A force over a time window at a point of the body (frozen)."""
+
+    def __new__(cls, force: ArrayLike, point: ArrayLike | Literal["body"] | None = None, *, t0: float, duration: float) -> Push:
+        """``force`` (3,) N, inertial; ``point`` "body" (p_B, the default) or a (3,) offset from
+        p_B in the body frame, m; active over [t0, t0 + duration), s."""
+    @property
+    def force(self) -> _F64:
+        """Inertial force, (3,), N."""
+    @property
+    def point(self) -> _F64:
+        """Application point relative to p_B in the body frame, (3,), m."""
+    @property
+    def t0(self) -> float:
+        """Start time, s."""
+    @property
+    def duration(self) -> float:
+        """Duration, s."""
+    @property
+    def impulse(self) -> _F64:
+        """force × duration, (3,), N·s."""
+
+# ---- the model ------------------------------------------------------------------------------
+
+@final
+class HarpyModel:
+    """The full-dynamics model M(x) a + h(x) = B_j u_joint + B_t u_thrust + B_g u_ground on a
+    terrain. Immutable; every array method takes x (30,) or a stack (N, 30)."""
+
+    def __new__(cls, params: Params | None = None, terrain: Terrain | None = None) -> HarpyModel:
+        """``params`` default ``Params.default()``; ``terrain`` default ``Terrain.flat()``."""
+    @property
+    def params(self) -> Params:
+        """The model's parameters."""
+    @property
+    def terrain(self) -> Terrain:
+        """The model's terrain."""
+    def mass_matrix(self, x: ArrayLike) -> _F64:
+        """Mass matrix M(x), (12, 12) or (N, 12, 12), in the layout of the accelerations
+        (kg, kg·m, kg·m² blocks); the knee block is the identity."""
+    def bias(self, x: ArrayLike) -> _F64:
+        """Bias h(x) (velocity products and gravity), (12,) or (N, 12), N·m / N; zero in the
+        knee rows."""
+    def input_matrices(self, x: ArrayLike) -> tuple[_F64, _F64, _F64]:
+        """(B_j, B_t, B_g), each (12, 6) or (N, 12, 6): generalized forces per unit joint
+        input, thrust (N) and ground force (N)."""
+    def accelerations(self, x: ArrayLike, u_joint: ArrayLike | None = None, u_thrust: ArrayLike | None = None, u_ground: ArrayLike | None = None) -> _F64:
+        """Forward dynamics a, (12,) or (N, 12). ``u_joint``, ``u_thrust`` (6,) or (N, 6), None
+        for zeros; ``u_ground`` (6,) or (N, 6) in N, None for the ground model's forces at x."""
+    def state_derivative(self, x: ArrayLike, u_joint: ArrayLike | None = None, u_thrust: ArrayLike | None = None) -> _F64:
+        """ẋ, (30,) or (N, 30), with the ground forces of the ground model (Ṙ_B = R_B [ω_B]×)."""
+    def ground_forces(self, x: ArrayLike) -> _F64:
+        """Ground forces [f_FL, f_FR] of the compliant contact law at x, (6,) or (N, 6), N,
+        inertial."""
+    def points(self, x: ArrayLike) -> dict[str, _F64]:
+        """Named points, each (3,) or (N, 3), m, inertial: body, pelvis_l/r, hip_l/r, knee_l/r,
+        foot_l/r, thruster_l/r."""
+    def jacobians(self, x: ArrayLike) -> dict[str, _F64]:
+        """Inertial-velocity Jacobians of foot_l/r and thruster_l/r, each (3, 12) or
+        (N, 3, 12): ṗ = J [ω_B^B (rad/s), ṗ_B (m/s), the six joint rates (rad/s)] = J x[18:30]."""
+    def energy(self, x: ArrayLike) -> tuple[Any, Any]:
+        """(kinetic, potential) energy, J; two floats for one state, two (N,) arrays for a
+        stack. The potential is measured from z = 0."""
+    def com(self, x: ArrayLike) -> tuple[_F64, _F64]:
+        """Whole-robot centre of mass (position (3,) m, velocity (3,) m/s), inertial; (N, 3)
+        each for a stack."""
+    def momentum(self, x: ArrayLike) -> tuple[_F64, _F64]:
+        """(linear momentum (3,) kg·m/s, angular momentum about the whole-robot CoM (3,)
+        kg·m²/s), inertial; (N, 3) each for a stack."""
+    def knee_torques(self, x: ArrayLike, u_ground: ArrayLike | None = None) -> _F64:
+        """Knee torques the actuators supply, (2,) or (N, 2), N·m: they balance the ground
+        force on the massless lower legs. ``u_ground`` (6,) or (N, 6), N; None: the ground
+        model's forces at x."""
+    def cop(self, x: ArrayLike) -> _F64 | np.ma.MaskedArray[Any, np.dtype[np.float64]] | None:
+        """Centre of pressure of the feet, m, inertial: (3,) for one state, None in flight; for
+        a stack an (N, 3) masked array, masked where the robot is in flight (never NaN)."""
+    def simulate(
+        self,
+        x0: ArrayLike,
+        duration: float,
+        dt: float,
+        u_joint: ArrayLike | None = None,
+        u_thrust: ArrayLike | None = None,
+        method: _Method = "rk4",
+        pushes: list[Push] | tuple[Push, ...] | None = None,
+        record_every: int = 1,
+    ) -> Trajectory:
+        """Open-loop simulation from ``x0`` (30,) for ``duration`` s with step ``dt`` s.
+        ``u_joint``/``u_thrust``: None (zeros), one (6,) vector held, or one row per step
+        (n_steps, 6). ``method`` "rk4" or "semi_implicit". The GIL is released; Ctrl-C stops
+        the run with KeyboardInterrupt. A blow-up ends the trajectory with a status (never
+        raises)."""
+
+@final
+class Trajectory:
+    """An open-loop trajectory (frozen): n recorded samples."""
+
+    @property
+    def t(self) -> _F64:
+        """Sample times, (n,), s."""
+    @property
+    def x(self) -> _F64:
+        """States, (n, 30)."""
+    @property
+    def u_ground(self) -> _F64:
+        """Ground forces [f_FL, f_FR] applied over the step starting at each sample, (n, 6), N,
+        inertial."""
+    @property
+    def status(self) -> _Status:
+        """"ok", "diverged", "step_too_large" or "interrupted"."""
+    @property
+    def message(self) -> str:
+        """Why the run stopped early ("" when status is "ok")."""
+    @property
+    def method(self) -> _Method:
+        """The integration method used."""
+    @property
+    def dt(self) -> float:
+        """Time step, s."""
+    def __len__(self) -> int: ...
+
+# ---- stepping from Python -----------------------------------------------------------------
+
+@final
+class Simulator:
+    """A stepping simulator for a controller written in Python. Each ``step`` call converts its
+    inputs once and advances the state in the core."""
+
+    def __new__(cls, params: Params, x0: ArrayLike, dt: float, method: _Method = "semi_implicit", terrain: Terrain | None = None) -> Simulator:
+        """``x0`` (30,); ``dt`` s; ``method`` default "semi_implicit" (stable on the stiff friction
+        at 1 ms steps)."""
+    def step(self, u_joint: ArrayLike | None = None, u_thrust: ArrayLike | None = None, n: int = 1, pushes: list[Push] | tuple[Push, ...] | None = None) -> _F64:
+        """Advances ``n`` steps with ``u_joint`` (6,) and ``u_thrust`` (6,) held (None: zeros) and
+        returns the new state (30,), a copy. On a blow-up the state stays at the last good one
+        and ``SimulationError`` (with .status, .t, .state) is raised, again on every later call
+        until ``reset``."""
+    @property
+    def x(self) -> _F64:
+        """Current state, (30,), a copy."""
+    @property
+    def t(self) -> float:
+        """Current time, s."""
+    @property
+    def dt(self) -> float:
+        """Time step, s."""
+    @property
+    def method(self) -> _Method:
+        """The integration method."""
+    @property
+    def ground_forces(self) -> _F64:
+        """Ground forces [f_FL, f_FR] applied over the last step, (6,), N, inertial."""
+    @property
+    def status(self) -> _Status:
+        """"ok", or why the simulator stopped."""
+    @property
+    def message(self) -> str:
+        """Why the simulator stopped ("" while status is "ok")."""
+    def reset(self, x0: ArrayLike) -> None:
+        """Restarts from ``x0`` (30,) at t = 0 (keeps params, dt and method)."""
+    def copy(self) -> Simulator:
+        """An independent copy (for branching rollouts)."""
+    def __copy__(self) -> Simulator: ...
+    def __deepcopy__(self, _memo: Any) -> Simulator: ...
+
+# ---- functions ------------------------------------------------------------------------------
+
+def standing_state(params: Params | None = None, phi_k: float = ..., clearance: float = 0.0, terrain: Terrain | None = None) -> _F64:
+    """A symmetric standing state at rest, (30,): R_B = I, knees at ``phi_k`` rad (default: the
+    URDF zero pose, 0.4398), hips chosen so that the whole-robot CoM is exactly above the line
+    through the feet, soles ``clearance`` m above the terrain (use −m g / (2 k_gp) for the
+    static sink of the ground)."""
+
+def _panic_for_test() -> None:
+    """Raises a Rust panic inside the extension (``pyo3_runtime.PanicException``), for the test
+    that the interpreter survives one."""
