@@ -32,10 +32,12 @@ pub fn as_f64<'py>(obj: &Bound<'py, PyAny>, field: &str) -> PyResult<PyReadonlyA
     Ok(arr.extract::<PyReadonlyArrayDyn<'py, f64>>()?)
 }
 
+/// The values in row-major (logical) order. `as_slice` is the memory order, which is only the
+/// logical one for C-contiguous data (a Fortran-ordered stack would be read transposed).
 fn values(a: &PyReadonlyArrayDyn<'_, f64>) -> Vec<f64> {
     match a.as_slice() {
-        Ok(s) => s.to_vec(),
-        Err(_) => a.as_array().iter().copied().collect(),
+        Ok(s) if a.is_c_contiguous() => s.to_vec(),
+        _ => a.as_array().iter().copied().collect(),
     }
 }
 
@@ -77,8 +79,8 @@ pub fn item_or_stack(obj: &Bound<'_, PyAny>, field: &str, inner: &[usize]) -> Py
 /// Exactly shape `inner` (no stack), into a fixed buffer.
 pub fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, field: &str, inner: &[usize]) -> PyResult<[f64; N]> {
     let (data, n) = item_or_stack(obj, field, inner)?;
-    if n.is_some() {
-        return Err(input_err(field, format!("shape {}", shape_str(inner)), "a stack"));
+    if let Some(k) = n {
+        return Err(input_err(field, format!("shape {}", shape_str(inner)), format!("shape {}", shape_str(&out_shape(Some(k), inner)))));
     }
     let mut out = [0.0; N];
     out.copy_from_slice(&data);

@@ -20,6 +20,11 @@ use pyo3::types::{PyDict, PyTuple};
 /// Stacks longer than this are evaluated with the GIL released.
 const DETACH_ABOVE: usize = 512;
 
+/// Largest recording `simulate` accepts: 2^25 samples of 37 numbers, ≈ 10 GB.
+const MAX_SAMPLES: usize = 1 << 25;
+/// Largest step count `simulate` accepts (exact in f64, far beyond any real run).
+const MAX_STEPS: f64 = 9_007_199_254_740_992.0;
+
 #[pyclass(name = "Terrain", module = "harpy_rs", frozen, eq)]
 #[derive(Clone, PartialEq)]
 pub struct PyTerrain {
@@ -337,7 +342,8 @@ impl PyModel {
     /// Named points (inertial, m): body, pelvis_l/r, hip_l/r, knee_l/r, foot_l/r, thruster_l/r.
     fn points<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
         let (xs, n) = states(x, "x")?;
-        let pts: Vec<_> = xs.iter().map(|s| self.model.points(s)).collect();
+        let m = &self.model;
+        let pts = map_items(py, xs.len(), |i| Ok(m.points(&xs[i])))?;
         let d = PyDict::new(py);
         let put = |name: &str, get: &dyn Fn(&crate::dynamics::Points) -> Vector3<f64>| -> PyResult<()> {
             let data: Vec<f64> = pts.iter().flat_map(|p| get(p).as_slice().to_vec()).collect();
@@ -358,11 +364,12 @@ impl PyModel {
     fn jacobians<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
         let (xs, n) = states(x, "x")?;
         let d = PyDict::new(py);
+        let model = &self.model;
         for (name, s, foot) in [("foot_l", 0, true), ("foot_r", 1, true), ("thruster_l", 0, false), ("thruster_r", 1, false)] {
-            let mut data = Vec::with_capacity(xs.len() * 36);
-            for st in &xs {
-                let fr = self.model.frame(st);
-                let (chain, r) = if foot { (Chain::Thigh(s), fr.kin.legs[s].r_f) } else { (Chain::Body, self.model.geo.lt[s]) };
+            let rows = map_items(py, xs.len(), |i| {
+                let st = &xs[i];
+                let fr = model.frame(st);
+                let (chain, r) = if foot { (Chain::Thigh(s), fr.kin.legs[s].r_f) } else { (Chain::Body, model.geo.lt[s]) };
                 let mut j = [[0.0; 12]; 3];
                 for axis in 0..3 {
                     // Row `axis` of J is the generalized force of a unit force along that axis.
@@ -375,8 +382,9 @@ impl PyModel {
                         j[axis][10 + s] = (st.r * fr.kin.legs[s].dr_f_dphik)[axis];
                     }
                 }
-                data.extend(j.iter().flatten());
-            }
+                Ok(j)
+            })?;
+            let data: Vec<f64> = rows.iter().flat_map(|j| j.iter().flatten().copied()).collect();
             d.set_item(name, array(py, data, &out_shape(n, &[3, 12]))?)?;
         }
         Ok(d)
@@ -417,11 +425,12 @@ impl PyModel {
         if nx.is_none() && n.is_some() {
             return Err(input_err("x", "a stack (N, 30) when u_ground is a stack", "a single state"));
         }
-        let mut data = Vec::with_capacity(2 * xs.len());
-        for i in 0..n.unwrap_or(1) {
-            let g = if given { ground_from(row(&ug, ng, i, 6)) } else { self.model.ground_forces(&xs[i]) };
-            data.extend(self.model.knee_torques(&xs[i], &g));
-        }
+        let m = &self.model;
+        let rows = map_items(py, n.unwrap_or(1), |i| {
+            let g = if given { ground_from(row(&ug, ng, i, 6)) } else { m.ground_forces(&xs[i]) };
+            Ok(m.knee_torques(&xs[i], &g))
+        })?;
+        let data: Vec<f64> = rows.into_iter().flatten().collect();
         Ok(array(py, data, &out_shape(n, &[2]))?.into_any().unbind())
     }
 
@@ -430,13 +439,11 @@ impl PyModel {
     /// masked where the robot is in flight (never NaN).
     fn cop(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
         let (xs, n) = states(x, "x")?;
-        let vals: Vec<Option<Vector3<f64>>> = xs
-            .iter()
-            .map(|s| {
-                let p = self.model.points(s);
-                rom::cop(&[p.legs[0].foot, p.legs[1].foot], &self.model.ground_forces(s))
-            })
-            .collect();
+        let m = &self.model;
+        let vals: Vec<Option<Vector3<f64>>> = map_items(py, xs.len(), |i| {
+            let p = m.points(&xs[i]);
+            Ok(rom::cop(&[p.legs[0].foot, p.legs[1].foot], &m.ground_forces(&xs[i])))
+        })?;
         match n {
             None => Ok(match vals[0] {
                 Some(c) => array(py, c.as_slice().to_vec(), &[3])?.into_any().unbind(),
@@ -458,7 +465,7 @@ impl PyModel {
     /// "semi_implicit". Returns a Trajectory; a blow-up ends it with a status, never raises.
     #[pyo3(signature = (x0, duration, dt, u_joint = None, u_thrust = None, method = "rk4", pushes = None, record_every = 1))]
     #[allow(clippy::too_many_arguments)]
-    fn simulate(&self, py: Python<'_>, x0: &Bound<'_, PyAny>, duration: &Bound<'_, PyAny>, dt: &Bound<'_, PyAny>, u_joint: Option<&Bound<'_, PyAny>>, u_thrust: Option<&Bound<'_, PyAny>>, method: &str, pushes: Option<&Bound<'_, PyAny>>, record_every: usize) -> PyResult<PyTrajectory> {
+    fn simulate(&self, py: Python<'_>, x0: &Bound<'_, PyAny>, duration: &Bound<'_, PyAny>, dt: &Bound<'_, PyAny>, u_joint: Option<&Bound<'_, PyAny>>, u_thrust: Option<&Bound<'_, PyAny>>, method: &str, pushes: Option<&Bound<'_, PyAny>>, record_every: i64) -> PyResult<PyTrajectory> {
         let x = State::from_slice("x0", &fixed::<NX>(x0, "x0", &[NX])?).py()?;
         let duration = scalar(duration, "duration")?;
         let dt = scalar(dt, "dt")?;
@@ -467,10 +474,22 @@ impl PyModel {
         }
         let method = Method::parse(method).py()?;
         let stepper = crate::integrate::Stepper::new(method, dt).py()?;
-        if record_every == 0 {
-            return Err(input_err("record_every", "an integer >= 1", 0));
+        if record_every < 1 {
+            return Err(input_err("record_every", "an integer >= 1", record_every));
         }
-        let n_steps = (duration / dt).round() as usize;
+        let record_every = record_every as usize;
+        // The recording is preallocated in the core: refuse a run whose arrays cannot exist
+        // (an allocation failure aborts the interpreter instead of raising).
+        let steps = (duration / dt).round();
+        let samples = steps / record_every as f64 + 2.0;
+        if !(steps <= MAX_STEPS && samples <= MAX_SAMPLES as f64) {
+            return Err(input_err(
+                "duration / (dt * record_every)",
+                format!("at most {MAX_SAMPLES} recorded samples (about 10 GB of arrays) and {MAX_STEPS:e} steps; raise record_every or dt"),
+                format!("{samples:e} samples of {steps:e} steps"),
+            ));
+        }
+        let n_steps = steps as usize;
         let schedule = |obj: Option<&Bound<'_, PyAny>>, field: &str| -> PyResult<(Vec<f64>, bool)> {
             let (data, n) = per_state(obj, field, 6)?;
             match n {
@@ -550,7 +569,11 @@ impl PySimulator {
     /// the state stays at the last good one and SimulationError is raised (with .status, .t,
     /// .state).
     #[pyo3(signature = (u_joint = None, u_thrust = None, n = 1, pushes = None))]
-    fn step<'py>(&mut self, py: Python<'py>, u_joint: Option<&Bound<'py, PyAny>>, u_thrust: Option<&Bound<'py, PyAny>>, n: usize, pushes: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn step<'py>(&mut self, py: Python<'py>, u_joint: Option<&Bound<'py, PyAny>>, u_thrust: Option<&Bound<'py, PyAny>>, n: i64, pushes: Option<&Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        if n < 0 {
+            return Err(input_err("n", "a number of steps >= 0", n));
+        }
+        let n = n as usize;
         if self.core.status != Status::Ok {
             return Err(self.failure(py));
         }

@@ -1,6 +1,6 @@
 //! `harpy_rs.Params`: frozen parameter set with the paper's names.
 
-use super::arrays::{array, as_f64, scalar};
+use super::arrays::{array, as_f64};
 use super::errors::{IntoPyResult, input_err};
 use crate::params::{ParamValue, Params};
 use numpy::PyUntypedArrayMethods;
@@ -23,11 +23,21 @@ fn value_to_py<'py>(py: Python<'py>, v: ParamValue, as_lists: bool) -> PyResult<
     })
 }
 
+/// A real number (NaN/inf pass: the physical rules of `Params::validate` reject them as an
+/// invalid parameter naming the field).
+fn real(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<f64> {
+    obj.extract().map_err(|_| {
+        let t = obj.get_type().name().map(|n| n.to_string()).unwrap_or_default();
+        input_err(field, "a real number", format!("an object of type {t}"))
+    })
+}
+
 /// Converts a Python value to the kind the named parameter has, naming the field on error.
+/// Only type and shape are checked here; values are checked by `Params::validate`.
 fn value_from_py(p: &Params, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<ParamValue> {
     let kind = p.get(name).py()?;
     Ok(match kind {
-        ParamValue::Scalar(_) => ParamValue::Scalar(scalar(obj, name)?),
+        ParamValue::Scalar(_) => ParamValue::Scalar(real(obj, name)?),
         ParamValue::Vec3(_) | ParamValue::Mat3(_) => {
             let a = as_f64(obj, name)?;
             let want: &[usize] = if matches!(kind, ParamValue::Vec3(_)) { &[3] } else { &[3, 3] };
@@ -35,9 +45,6 @@ fn value_from_py(p: &Params, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<Par
                 return Err(input_err(name, format!("shape {want:?}"), format!("shape {:?}", a.shape())));
             }
             let v: Vec<f64> = a.as_array().iter().copied().collect();
-            if let Some(i) = v.iter().position(|c| !c.is_finite()) {
-                return Err(input_err(format!("{name}[{i}]"), "a finite number", v[i]));
-            }
             if v.len() == 3 {
                 ParamValue::Vec3([v[0], v[1], v[2]])
             } else {
