@@ -1,0 +1,370 @@
+"""Closed-loop walking: the controller's settings, `simulate_walk`, and its result.
+
+The controller (Rust, ``rust/src/control/``) places the feet from the capture point of the
+thrust-lightened pendulum (virtual buoyancy, seed section III); this module runs it, records
+what was applied, and computes the numbers a walking study reports.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from ._io import atomic_open
+
+_DEFAULTS: dict[str, float] = dict(_core.controller_defaults())
+
+__all__ = ["ControllerConfig", "WalkResult", "simulate_walk", "reduced_state", "REDUCED_STATE_NAMES"]
+
+
+def _d(name: str) -> Any:
+    return field(default=_DEFAULTS[name])
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Settings of the walking controller (SI units). Defaults come from the Rust core; see
+    ``docs/model.md`` ("Walking controller") for what each does and why it has its value."""
+
+    speed: float = _d("speed")  #: commanded forward speed, m/s
+    thrust_fraction: float = _d("thrust_fraction")  #: vertical thrust / weight (θ_T = 0)
+    step_time: float = _d("step_time")  #: nominal single-support time, s
+    step_width: float = _d("step_width")  #: lateral distance between the feet, m
+    z0: float = _d("z0")  #: pendulum height (whole-robot CoM above ground), m
+    swing_height: float = _d("swing_height")  #: swing-foot clearance, m
+    touchdown_speed: float = _d("touchdown_speed")  #: descent after the step time, m/s
+    min_swing_fraction: float = _d("min_swing_fraction")
+    max_swing_fraction: float = _d("max_swing_fraction")
+    double_support: float = _d("double_support")  #: s
+    settle_time: float = _d("settle_time")  #: standing after landing, s
+    thrust_ramp: float = _d("thrust_ramp")  #: s
+    height_omega: float = _d("height_omega")  #: rad/s
+    control_dt: float = _d("control_dt")  #: controller period, s
+    stance_kp: float = _d("stance_kp")  #: N·m/rad
+    stance_kd: float = _d("stance_kd")  #: N·m·s/rad
+    swing_kp: float = _d("swing_kp")  #: 1/s² (scaled by the leg's joint inertia)
+    swing_kd: float = _d("swing_kd")  #: 1/s
+    knee_kp: float = _d("knee_kp")  #: 1/s² (knee acceleration command)
+    knee_kd: float = _d("knee_kd")  #: 1/s
+    stance_knee_kp: float = _d("stance_knee_kp")
+    stance_knee_kd: float = _d("stance_knee_kd")
+    roll_kp: float = _d("roll_kp")  #: N·m/rad (differential thrust)
+    roll_kd: float = _d("roll_kd")
+    yaw_kp: float = _d("yaw_kp")
+    yaw_kd: float = _d("yaw_kd")
+    speed_ki: float = _d("speed_ki")
+    lateral_kp: float = _d("lateral_kp")
+    placement_gain: float = _d("placement_gain")  #: 1 = the capture-point law
+    max_step: float = _d("max_step")  #: m
+    min_width: float = _d("min_width")  #: m
+    max_width: float = _d("max_width")  #: m
+    first_step_fraction: float = _d("first_step_fraction")
+    fall_height_fraction: float = _d("fall_height_fraction")
+    fall_tilt: float = _d("fall_tilt")  #: rad
+    first_swing: int = _d("first_swing")  #: 0 left, 1 right
+
+    def replace(self, **changes: Any) -> ControllerConfig:
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> ControllerConfig:
+        unknown = set(d) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise _core.InvalidInputError(f"config: unknown field(s) {sorted(unknown)}")
+        return cls(**d)
+
+
+#: Names of the Poincaré-section coordinates (DESIGN.md §7): the neutral x, y and yaw are
+#: left out, velocities are in the heading frame.
+REDUCED_STATE_NAMES: tuple[str, ...] = (
+    "com_height", "com_vx", "com_vy", "com_vz", "roll", "pitch", "omega_x", "omega_y", "omega_z",
+    "gamma_hL", "gamma_hR", "phi_hL", "phi_hR", "phi_kL", "phi_kR",
+    "gamma_hL_dot", "gamma_hR_dot", "phi_hL_dot", "phi_hR_dot", "phi_kL_dot", "phi_kR_dot",
+)
+
+
+def reduced_state(model: _core.HarpyModel, x: ArrayLike) -> NDArray[np.float64]:
+    """Poincaré coordinates (N, 21) of states (N, 30); names in REDUCED_STATE_NAMES."""
+    return np.atleast_2d(model.reduced_state(np.atleast_2d(np.asarray(x, dtype=float))))
+
+
+_ARRAYS = (
+    "t", "x", "u_joint", "knee_torque", "u_thrust", "thrust_requested", "thrust_saturated",
+    "u_ground", "cop", "cop_valid", "capture_point", "target", "omega", "stance", "phase",
+    "progress", "touchdown_t", "touchdown_foot", "touchdown_position", "touchdown_state",
+    "poincare_t", "poincare_state", "stride_change", "step_slip", "step_t", "step_foot", "step_position",
+)
+
+
+@dataclass
+class WalkResult:
+    """A recorded walk. Arrays are per recorded controller tick (n rows) unless named
+    ``touchdown_*`` (one row per touchdown event, located between integrator steps).
+
+    t (n,) s; x (n, 30) state; u_joint (n, 6) commanded joint inputs; knee_torque (n, 2) N·m;
+    u_thrust (n, 6) delivered thruster forces, N (thrust_requested before clipping,
+    thrust_saturated (n,) bool); u_ground (n, 6) ground forces applied over the tick, N;
+    cop (n, 3) with cop_valid (n,) (False in flight); capture_point (n, 2) ξ = c + ċ/ω', m;
+    target (n, 3) swing-foot target, m; omega (n,) ω' 1/s; stance (n,) −1/0/1; phase (n,)
+    0 standing, 1 left, 2 right stance, 3 double support; progress (n,) step fraction.
+    """
+
+    t: NDArray[np.float64]
+    x: NDArray[np.float64]
+    u_joint: NDArray[np.float64]
+    knee_torque: NDArray[np.float64]
+    u_thrust: NDArray[np.float64]
+    thrust_requested: NDArray[np.float64]
+    thrust_saturated: NDArray[np.bool_]
+    u_ground: NDArray[np.float64]
+    cop: NDArray[np.float64]
+    cop_valid: NDArray[np.bool_]
+    capture_point: NDArray[np.float64]
+    target: NDArray[np.float64]
+    omega: NDArray[np.float64]
+    stance: NDArray[np.int8]
+    phase: NDArray[np.uint8]
+    progress: NDArray[np.float64]
+    touchdown_t: NDArray[np.float64]
+    touchdown_foot: NDArray[np.int64]
+    touchdown_position: NDArray[np.float64]
+    touchdown_state: NDArray[np.float64]
+    poincare_t: NDArray[np.float64]
+    poincare_state: NDArray[np.float64]
+    stride_change: NDArray[np.float64]
+    step_slip: NDArray[np.float64]
+    step_t: NDArray[np.float64]
+    step_foot: NDArray[np.int64]
+    step_position: NDArray[np.float64]
+    summary_data: dict[str, Any]
+    status: str
+    message: str
+    t_end: float
+    steps: int
+    config: dict[str, float]
+    params: dict[str, Any]
+    settings: dict[str, Any]
+    version: str = _core.__version__
+
+    # ---- derived quantities -------------------------------------------------------------
+
+    @property
+    def model(self) -> _core.HarpyModel:
+        return _core.HarpyModel(_core.Params.from_dict(self.params))
+
+    def com(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Whole-robot CoM position and velocity (n, 3) each."""
+        return self.model.com(self.x)  # type: ignore[no-any-return]
+
+    def poincare(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Times and reduced states (REDUCED_STATE_NAMES) at each left touchdown after walking
+        started, located between integrator steps (computed in the core during the run)."""
+        return self.poincare_t, self.poincare_state
+
+    def stride_changes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(times, max-norm change of the reduced state from the previous left touchdown)."""
+        return self.poincare_t[1:], self.stride_change
+
+    def converged_at(self, tol: float = 1e-3, strides: int = 5) -> float | None:
+        """Time of the first left touchdown that ends `strides` consecutive stride-to-stride
+        changes below `tol` (SI units), or None."""
+        t, d = self.stride_changes()
+        run = 0
+        for ti, di in zip(t, d):
+            run = run + 1 if di < tol else 0
+            if run >= strides:
+                return float(ti)
+        return None
+
+    def foot_positions(self) -> NDArray[np.float64]:
+        """Feet positions (n, 2, 3), m."""
+        pts = self.model.points(self.x)
+        return np.stack([pts["foot_l"], pts["foot_r"]], axis=1)
+
+    def foot_slip(self) -> NDArray[np.float64]:
+        """Horizontal slip of the supporting foot over each contact interval after walking
+        started (m, one entry per stance): max distance from where the foot first touched."""
+        return self.step_slip
+
+    def pendulum_fit(self, axis: int = 1, settle: float = 2.0) -> dict[str, float]:
+        """The pendulum the robot actually walks on, measured: over single-support samples after
+        `settle` s, a least-squares fit of the CoM's horizontal acceleration (ground + thrust
+        forces / m) against its offset from the CoP, a = ω² (c − p) + const, along `axis`
+        (1: frontal plane, default; 0: sagittal). Returns the fitted ω, the virtual-buoyancy
+        prediction ω' = √((g − F_thrust,z/m)/z0) from the mean delivered thrust, and the fit's R²."""
+        params = _core.Params.from_dict(self.params)
+        m = params.total_mass
+        com, _ = self.com()
+        walking = np.flatnonzero(self.phase != 0)
+        start = float(self.t[walking[0]]) if len(walking) else math.inf
+        sel = (self.stance >= 0) & self.cop_valid & (self.t > max(settle, start))
+        if sel.sum() < 10:
+            raise _core.InvalidInputError("pendulum_fit: expected a recorded walk with single support after settle, got too few samples")
+        force = self.u_ground[:, axis] + self.u_ground[:, 3 + axis] + self.u_thrust[:, axis] + self.u_thrust[:, 3 + axis]
+        a = force[sel] / m
+        d = (com[:, axis] - self.cop[:, axis])[sel]
+        design = np.column_stack([d, np.ones_like(d)])
+        (k, c0), *_ = np.linalg.lstsq(design, a, rcond=None)
+        resid = a - design @ np.array([k, c0])
+        r2 = 1.0 - float(resid @ resid) / float(((a - a.mean()) ** 2).sum())
+        lift = float((self.u_thrust[sel, 2] + self.u_thrust[sel, 5]).mean())
+        g_eff = params.g - lift / m
+        return {"omega_fit": float(np.sqrt(max(k, 0.0))), "omega_buoyancy": float(np.sqrt(g_eff / self.config["z0"])),
+                "r2": r2, "g_eff": g_eff, "mean_lift": lift}
+
+    def summary(self) -> dict[str, Any]:
+        """Numbers of the walk, measured by the core during the run (averages after
+        `settle` s, a setting of simulate_walk): mean speed, step length and time, cost of
+        transport, stride-to-stride convergence, foot slip per step, peak torques and thrusts."""
+        out: dict[str, Any] = {
+            "status": self.status,
+            "message": self.message,
+            "duration": float(self.t_end),
+            "steps": int(self.steps),
+            "commanded_speed": float(self.config["speed"]),
+            "thrust_fraction": float(self.config["thrust_fraction"]),
+        }
+        out.update(self.summary_data)
+        return out
+
+    # ---- files --------------------------------------------------------------------------
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Writes an .npz (no pickles) atomically: arrays, status, config, params, version."""
+        meta = {
+            "status": self.status, "message": self.message, "t_end": self.t_end, "steps": self.steps, "summary": self.summary_data,
+            "config": self.config, "params": self.params, "settings": self.settings, "version": self.version,
+            "units": "SI", "state_layout": dict(_core.STATE_LAYOUT),
+        }
+        arrays = {k: getattr(self, k) for k in _ARRAYS}
+        with atomic_open(path, "wb") as f:
+            np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> WalkResult:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            arrays = {k: z[k] for k in _ARRAYS}
+        return cls(**arrays, summary_data=meta["summary"], status=meta["status"], message=meta["message"], t_end=meta["t_end"], steps=meta["steps"],
+                   config=meta["config"], params=meta["params"], settings=meta["settings"], version=meta["version"])
+
+    def __repr__(self) -> str:
+        return f"WalkResult(status={self.status!r}, t_end={self.t_end:.3f}, steps={self.steps}, n={len(self.t)})"
+
+
+def _config_dict(config: ControllerConfig | Mapping[str, Any] | None, **overrides: Any) -> dict[str, float]:
+    if config is None:
+        cfg = ControllerConfig()
+    elif isinstance(config, ControllerConfig):
+        cfg = config
+    elif isinstance(config, Mapping):
+        cfg = ControllerConfig.from_dict(config)
+    else:
+        raise TypeError(f"config: expected a ControllerConfig or a dict, got {type(config).__name__}")
+    changes = {k: v for k, v in overrides.items() if v is not None}
+    return cfg.replace(**changes).to_dict() if changes else cfg.to_dict()
+
+
+def simulate_walk(
+    duration: float = 10.0,
+    speed: float | None = None,
+    thrust_fraction: float | None = None,
+    params: _core.Params | None = None,
+    config: ControllerConfig | Mapping[str, Any] | None = None,
+    pushes: Iterable[_core.Push] = (),
+    x0: ArrayLike | None = None,
+    *,
+    dt: float = 1e-3,
+    method: str = "semi_implicit",
+    record_every: int = 1,
+    drop_height: float = 0.02,
+    terrain: _core.Terrain | None = None,
+    settle: float = 5.0,
+) -> WalkResult:
+    """Walks Harpy with the thrust-aware capture-point controller (seed section IV).
+
+    By default the robot starts in its balanced standing pose `drop_height` (2 cm) above the
+    ground, at rest, and walks at `speed` (default 0.3 m/s) with vertical thrust equal to
+    `thrust_fraction` (default 0.3) of its weight. `speed` and `thrust_fraction` override the
+    same fields of `config`. Integrator step `dt` (default 1 ms, semi-implicit contact); the
+    controller runs at config.control_dt. A fall or a blow-up ends the run with
+    ``status`` "fallen" / "diverged"; it does not raise. Releases the GIL; Ctrl-C stops it.
+    """
+    p = params if params is not None else _core.Params.default()
+    pushes = list(pushes)
+    cfg = _config_dict(config, speed=speed, thrust_fraction=thrust_fraction)
+    if x0 is None:
+        x0 = _core.standing_state(p, clearance=drop_height, terrain=terrain)
+    if record_every < 1:
+        raise _core.InvalidInputError(f"record_every: expected an integer >= 1 (simulate_batch runs without records), got {record_every}")
+    raw = _core.simulate_walk_raw(p, x0, cfg, float(duration), float(dt), method, pushes, int(record_every), terrain, float(settle))
+    settings = {"duration": float(duration), "dt": float(dt), "method": method, "record_every": int(record_every), "settle": float(settle),
+                "drop_height": float(drop_height), "pushes": [
+                    {"force": pu.force.tolist(), "point": pu.point.tolist(), "t0": pu.t0, "duration": pu.duration} for pu in pushes
+                ]}
+    return WalkResult(**{k: raw[k] for k in _ARRAYS}, summary_data=dict(raw["summary"]), status=raw["status"], message=raw["message"], t_end=raw["t_end"],
+                      steps=raw["steps"], config=cfg, params=p.to_dict(), settings=settings)
+
+
+_RUN_KEYS = {"params", "config", "speed", "thrust_fraction", "pushes", "x0", "duration", "dt", "method", "settle", "drop_height", "terrain"}
+
+
+def simulate_batch(
+    runs: Iterable[Mapping[str, Any]],
+    *,
+    threads: int | None = None,
+    records: bool = False,
+    record_every: int = 1,
+    **defaults: Any,
+) -> list[WalkResult]:
+    """Runs many closed-loop walks in parallel in the Rust core (rayon, GIL released).
+
+    Each run is a dict with any of the keys of `simulate_walk` — params, config, speed,
+    thrust_fraction, pushes, x0, duration, dt, method, settle, drop_height, terrain —
+    falling back to `defaults`, then to simulate_walk's defaults. Results come back in input
+    order, each bit-identical to the same run done alone whatever `threads` is (None: all
+    cores). A run that falls or blows up says so in its status; the batch goes on. With
+    `records=False` (default) only the summary and per-step analysis are kept, so memory stays
+    bounded; `records=True` keeps every `record_every`-th tick too. Ctrl-C stops promptly.
+    """
+    unknown = set(defaults) - _RUN_KEYS
+    if unknown:
+        raise _core.InvalidInputError(f"simulate_batch: unknown default(s) {sorted(unknown)}; expected some of {sorted(_RUN_KEYS)}")
+    specs: list[dict[str, Any]] = []
+    meta: list[tuple[dict[str, float], _core.Params, dict[str, Any]]] = []
+    for i, run in enumerate(runs):
+        bad = set(run) - _RUN_KEYS
+        if bad:
+            raise _core.InvalidInputError(f"runs[{i}]: unknown key(s) {sorted(bad)}; expected some of {sorted(_RUN_KEYS)}")
+        r = {**defaults, **run}
+        p = r.get("params") or _core.Params.default()
+        cfg = _config_dict(r.get("config"), speed=r.get("speed"), thrust_fraction=r.get("thrust_fraction"))
+        terrain = r.get("terrain")
+        x0 = r.get("x0")
+        if x0 is None:
+            x0 = _core.standing_state(p, clearance=float(r.get("drop_height", 0.02)), terrain=terrain)
+        pushes = list(r.get("pushes", ()))
+        settings = {"duration": float(r.get("duration", 10.0)), "dt": float(r.get("dt", 1e-3)),
+                    "method": r.get("method", "semi_implicit"), "settle": float(r.get("settle", 5.0)),
+                    "record_every": int(record_every) if records else 0}
+        specs.append({"params": p, "x0": x0, "config": cfg, "pushes": pushes, "terrain": terrain, **settings})
+        settings["pushes"] = [{"force": pu.force.tolist(), "point": pu.point.tolist(), "t0": pu.t0, "duration": pu.duration} for pu in pushes]
+        meta.append((cfg, p, settings))
+    raws = _core.simulate_batch_raw(specs, threads)
+    return [
+        WalkResult(**{k: raw[k] for k in _ARRAYS}, summary_data=dict(raw["summary"]), status=raw["status"], message=raw["message"],
+                   t_end=raw["t_end"], steps=raw["steps"], config=cfg, params=p.to_dict(), settings=settings)
+        for raw, (cfg, p, settings) in zip(raws, meta)
+    ]
