@@ -43,6 +43,9 @@ __all__ = [
     "Simulator",
     "_panic_for_test",
     "standing_state",
+    "simulate_walk_raw",
+    "controller_defaults",
+    "simulate_batch_raw",
     "STATE_LAYOUT",
     "STATE_SIZE",
     "__version__",
@@ -275,6 +278,11 @@ class HarpyModel:
     def jacobians(self, x: ArrayLike) -> dict[str, _F64]:
         """Inertial-velocity Jacobians of foot_l/r and thruster_l/r, each (3, 12) or
         (N, 3, 12): ṗ = J [ω_B^B (rad/s), ṗ_B (m/s), the six joint rates (rad/s)] = J x[18:30]."""
+    def reduced_state(self, x: ArrayLike) -> _F64:
+        """Poincaré-section coordinates of the walking analysis, (21,) or (N, 21): CoM height
+        above the terrain (m), CoM velocity in the heading frame (m/s), roll, pitch (rad), ω_B
+        (rad/s), the six joint angles (rad) and rates (rad/s); names in
+        ``harpy_rs.walk.REDUCED_STATE_NAMES``."""
     def energy(self, x: ArrayLike) -> tuple[Any, Any]:
         """(kinetic, potential) energy, J; two floats for one state, two (N,) arrays for a
         stack. The potential is measured from z = 0."""
@@ -386,6 +394,39 @@ def standing_state(params: Params | None = None, phi_k: float = ..., clearance: 
     URDF zero pose, 0.4398), hips chosen so that the whole-robot CoM is exactly above the line
     through the feet, soles ``clearance`` m above the terrain (use −m g / (2 k_gp) for the
     static sink of the ground)."""
+
+def controller_defaults() -> dict[str, float]:
+    """The walking controller's default settings, field → value (``first_swing`` an int); the
+    single source of ``harpy_rs.ControllerConfig``'s defaults."""
+
+def simulate_walk_raw(
+    params: Params,
+    x0: ArrayLike,
+    config: dict[str, float] | None,
+    duration: float,
+    dt: float,
+    method: _Method,
+    pushes: list[Push] | tuple[Push, ...] | None,
+    record_every: int,
+    terrain: Terrain | None = None,
+    settle: float = 5.0,
+) -> dict[str, Any]:
+    """Closed-loop walking from ``x0`` (30,) for ``duration`` s at step ``dt`` s (GIL released,
+    Ctrl-C raises KeyboardInterrupt); the raw record behind ``harpy_rs.simulate_walk``, which
+    is the public entry point. Keys: t (n,) s; x (n, 30); u_joint, u_thrust, thrust_requested,
+    u_ground (n, 6); knee_torque (n, 2) N·m; thrust_saturated, cop_valid (n,) bool; cop (n, 3)
+    m; capture_point (n, 2) m; target (n, 3) m; omega (n,) 1/s; stance, phase (n,); progress
+    (n,); touchdown_t (m,) s, touchdown_foot (m,), touchdown_position (m, 3) m,
+    touchdown_state (m, 30); poincare_t, poincare_state (k, 21); stride_change, step_slip;
+    step_t, step_foot, step_position; summary (dict); status, message, t_end, steps. A fall or
+    blow-up ends the run with a status; it does not raise."""
+
+def simulate_batch_raw(runs: list[dict[str, Any]], threads: int | None = None) -> list[dict[str, Any]]:
+    """Many walks on a rayon pool with the GIL released, one dict per run in order (keys as
+    ``simulate_walk_raw``; status "error" with the message for a run whose settings were
+    refused). Each run is a dict with keys params, x0, config, duration, dt, method, pushes,
+    settle, record_every (0: summary only), terrain. The public entry point is
+    ``harpy_rs.simulate_batch``."""
 
 def _panic_for_test() -> None:
     """Raises a Rust panic inside the extension (``pyo3_runtime.PanicException``), for the test
