@@ -1,15 +1,15 @@
 //! Criterion benches of the pure-Rust core (issue 2, "Speed"): one forward-dynamics evaluation
 //! (`Model::forward`, the accelerations) on a standing and on a random flight state, one state
 //! derivative with both feet in ground contact, and one integrator step (RK4 in flight,
-//! semi-implicit standing on both feet), and the dense 10×10 Cholesky solve inside `forward`
-//! on its own. Medians go to docs/benchmarks.md, "Core (issue 2)".
+//! semi-implicit standing on both feet), and the dense 10×10 SPD solve inside `forward` on
+//! its own. Medians go to docs/benchmarks.md, "Core (issue 2)".
 //!
 //! Before timing, each case is run under a counting global allocator: the count is printed,
 //! and must be zero for the evaluations (the issue's target "no heap allocation per
 //! evaluation").
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use harpy_rs::dynamics::{Vec10, state_derivative};
+use harpy_rs::dynamics::{MassFactor, Vec10, state_derivative};
 use harpy_rs::pose::{URDF_ZERO_KNEE, standing_state};
 use harpy_rs::{Inputs, Method, Model, Params, State, Stepper, Terrain, so3};
 use nalgebra::{Cholesky, Vector3};
@@ -137,10 +137,14 @@ fn benches(c: &mut Criterion) {
     for (name, f) in &cases {
         g.bench_function(*name, |b| b.iter(|| f()));
     }
-    // The dense 10×10 SPD solve inside `forward`, alone (for the profile in docs/benchmarks.md).
+    // The dense 10×10 SPD solve inside `forward` (`MassFactor`), alone, and nalgebra's generic
+    // Cholesky on the same matrix for comparison (for the profile in docs/benchmarks.md).
     let m10 = model.mass_matrix_body(&model.frame(&stand));
     let rhs = Vec10::from_fn(|i, _| 1.0 + i as f64);
-    g.bench_function("linalg/cholesky10_factor_solve", |b| {
+    g.bench_function("linalg/mass_factor_solve", |b| {
+        b.iter(|| MassFactor::new(black_box(&m10)).expect("SPD").solve(black_box(&rhs)))
+    });
+    g.bench_function("linalg/nalgebra_cholesky_solve", |b| {
         b.iter(|| Cholesky::new(black_box(m10)).expect("SPD").solve(black_box(&rhs)))
     });
     g.finish();
