@@ -46,6 +46,7 @@ __all__ = [
     "simulate_walk_raw",
     "controller_defaults",
     "simulate_batch_raw",
+    "limit_cycle_raw",
     "STATE_LAYOUT",
     "STATE_SIZE",
     "__version__",
@@ -427,6 +428,29 @@ def simulate_batch_raw(runs: list[dict[str, Any]], threads: int | None = None) -
     refused). Each run is a dict with keys params, x0, config, duration, dt, method, pushes,
     settle, record_every (0: summary only), terrain. The public entry point is
     ``harpy_rs.simulate_batch``."""
+
+def limit_cycle_raw(
+    params: Params,
+    x0: ArrayLike,
+    config: dict[str, float] | None,
+    dt: float,
+    method: _Method,
+    settle_strides: int,
+    eps: float,
+    newton_steps: int,
+    tol: float,
+    continuation: list[dict[str, float]],
+    check_factor: float = 4.0,
+    terrain: Terrain | None = None,
+) -> list[dict[str, Any]]:
+    """The walk's limit cycle (GIL released): settles ``settle_strides`` strides from ``x0``
+    (30,) with ``config``, then for each config of ``continuation`` (empty: just ``config``)
+    Newton's method on the Poincaré return map at left touchdown, with central differences of
+    step ``eps`` (and ``eps × check_factor`` as a convergence check). One dict per config, keys:
+    names (section coordinates), fixed_point, image (k,), jacobian (k, k), multipliers_re/_im,
+    check_re/_im (k,), residuals, rank, tick_crossings, period_ticks, history_t (h,) s,
+    history_z (h, k) (the settling strides, first config only); the public entry point is in
+    ``harpy_rs.analysis``."""
 
 def _panic_for_test() -> None:
     """Raises a Rust panic inside the extension (``pyo3_runtime.PanicException``), for the test
