@@ -5,6 +5,7 @@
 //! The core is plain Rust; the pyo3 binding layer lives in `py/` behind the `python` feature.
 
 pub mod batch;
+pub mod capture_point;
 pub mod control;
 pub mod dynamics;
 pub mod error;
