@@ -19,7 +19,7 @@ wrong shapes, NaN/inf and rotations with ‖R_BᵀR_B − I‖ > 1e-9 (or det �
 """
 
 import os
-from typing import Any, ClassVar, Literal, final
+from typing import Any, ClassVar, Literal, final, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -47,6 +47,19 @@ __all__ = [
     "controller_defaults",
     "simulate_batch_raw",
     "limit_cycle_raw",
+    "effective_gravity",
+    "thrust_acceleration",
+    "orbital_energy",
+    "capture_point",
+    "natural_frequency",
+    "time_constant",
+    "eigen_directions",
+    "time_to_fall",
+    "lip_state",
+    "capture_region",
+    "CaptureRegion",
+    "VLIP",
+    "VLIPTrajectory",
     "STATE_LAYOUT",
     "STATE_SIZE",
     "__version__",
@@ -387,6 +400,235 @@ class Simulator:
         """An independent copy (for branching rollouts)."""
     def __copy__(self) -> Simulator: ...
     def __deepcopy__(self, _memo: Any) -> Simulator: ...
+
+# ---- reduced-order model and capture point (issue 3) ---------------------------------------
+#
+# The planar functions broadcast over all their arguments like numpy ufuncs: all-scalar calls
+# return a float, otherwise an array of the broadcast shape. Invalid values (z0 <= 0, NaN, …)
+# raise InvalidInputError naming the argument and index; g_eff <= 0 raises NotCapturableError.
+
+@overload
+def effective_gravity(thrust: float, mass: float, theta_t: float = 0.0, g: float = 9.81) -> float: ...
+@overload
+def effective_gravity(thrust: ArrayLike, mass: ArrayLike, theta_t: ArrayLike = 0.0, g: ArrayLike = 9.81) -> float | _F64:
+    """Virtual buoyancy g' = g − |u| cos θ_T / m, m/s². thrust |u| >= 0 (N), mass > 0 (kg),
+    theta_t the thrust's angle from the vertical (rad, positive tilts it forward, +x), g > 0
+    (m/s²). May be <= 0 (thrust carrying the weight)."""
+@overload
+def thrust_acceleration(thrust: float, mass: float, theta_t: float = 0.0) -> float: ...
+@overload
+def thrust_acceleration(thrust: ArrayLike, mass: ArrayLike, theta_t: ArrayLike = 0.0) -> float | _F64:
+    """Horizontal thrust acceleration a_t = |u| sin θ_T / m, m/s² (negative for a backward
+    thrust component)."""
+@overload
+def orbital_energy(x: float, xdot: float, z0: float, g_eff: float, a_t: float = 0.0) -> float: ...
+@overload
+def orbital_energy(x: ArrayLike, xdot: ArrayLike, z0: ArrayLike, g_eff: ArrayLike, a_t: ArrayLike = 0.0) -> float | _F64:
+    """Orbital energy E = ½ẋ² − ½(g'/z0)(x − x*)², m²/s² (J/kg), x* = −a_t z0/g'. x: CoM
+    offset from the stance foot (m), xdot (m/s), z0 > 0 (m), g_eff > 0 (m/s²), a_t (m/s²)."""
+@overload
+def capture_point(x: float, xdot: float, z0: float, g_eff: float, a_t: float = 0.0) -> float: ...
+@overload
+def capture_point(x: ArrayLike, xdot: ArrayLike, z0: ArrayLike, g_eff: ArrayLike, a_t: ArrayLike = 0.0) -> float | _F64:
+    """Capture point x_cp = x − x* + ẋ/ω', m, in the frame of x (m; xdot m/s, z0 m, g_eff
+    m/s², a_t m/s²); ω' = √(g'/z0), x* = −a_t z0/g'."""
+@overload
+def natural_frequency(z0: float, g_eff: float) -> float: ...
+@overload
+def natural_frequency(z0: ArrayLike, g_eff: ArrayLike) -> float | _F64:
+    """ω' = √(g'/z0), 1/s (z0 m, g_eff m/s²)."""
+@overload
+def time_constant(z0: float, g_eff: float) -> float: ...
+@overload
+def time_constant(z0: ArrayLike, g_eff: ArrayLike) -> float | _F64:
+    """Divergence time constant 1/ω' = √(z0/g'), s."""
+def eigen_directions(z0: ArrayLike, g_eff: ArrayLike, a_t: ArrayLike = 0.0) -> tuple[float | _F64, _F64, _F64]:
+    """(x_star, stable, unstable): the equilibrium x* = −a_t z0/g' (m) and unit vectors (…, 2)
+    in the (x, ẋ) plane along ẋ = ∓ω'(x − x*)."""
+@overload
+def time_to_fall(x: float, xdot: float, z0: float, g_eff: float, max_excursion: float, a_t: float = 0.0) -> float: ...
+@overload
+def time_to_fall(x: ArrayLike, xdot: ArrayLike, z0: ArrayLike, g_eff: ArrayLike, max_excursion: ArrayLike, a_t: ArrayLike = 0.0) -> float | _F64:
+    """Time (s) until |x(t)| = max_excursion (> 0, m) without a step: 0 if there already, inf if
+    never."""
+@overload
+def lip_state(x: float, xdot: float, t: float, z0: float, g_eff: float, a_t: float = 0.0) -> tuple[float, float]: ...
+@overload
+def lip_state(x: ArrayLike, xdot: ArrayLike, t: ArrayLike, z0: ArrayLike, g_eff: ArrayLike, a_t: ArrayLike = 0.0) -> tuple[float | _F64, float | _F64]:
+    """The planar pendulum's state (x(t) m, ẋ(t) m/s) after time t (s), closed form."""
+def capture_region(
+    n_steps: int,
+    z0: float,
+    g_eff: float,
+    step_time: float,
+    max_step: float,
+    a_t: float = 0.0,
+    cop_range: float = 0.0,
+    first_step_time: float | None = None,
+) -> CaptureRegion:
+    """The capture regions after 0 … n_steps steps of the planar pendulum with thrust: z0 (m),
+    g_eff (m/s², > 0), step_time T > 0 (s), max_step ℓ >= 0 (m), a_t (m/s²), cop_range r >= 0
+    (m), first_step_time (s, default T)."""
+
+@final
+class CaptureRegion:
+    """N-step capture regions (frozen, picklable): the n-step region is the strip
+    |x − x* + ẋ/ω'| <= margins[n] of planar states (x m, ẋ m/s) relative to the stance foot."""
+
+    @property
+    def n_steps(self) -> int:
+        """Largest step count N computed."""
+    @property
+    def z0(self) -> float:
+        """Pendulum height, m."""
+    @property
+    def g_eff(self) -> float:
+        """Effective gravity g', m/s²."""
+    @property
+    def a_t(self) -> float:
+        """Horizontal thrust acceleration, m/s²."""
+    @property
+    def omega(self) -> float:
+        """ω' = √(g'/z0), 1/s."""
+    @property
+    def x_star(self) -> float:
+        """x* = −a_t z0/g', m."""
+    @property
+    def step_time(self) -> float:
+        """Duration of every step, s."""
+    @property
+    def max_step(self) -> float:
+        """Bound on each step's length, m."""
+    @property
+    def cop_range(self) -> float:
+        """How far the CoP may move from the foot point, m."""
+    @property
+    def first_step_time(self) -> float:
+        """Time until the first touchdown, s."""
+    @property
+    def margins(self) -> _F64:
+        """d_n for n = 0 … N, (N+1,), m."""
+    @property
+    def intervals(self) -> _F64:
+        """Intervals [−d_n, d_n] of the capture point relative to the stance foot, (N+1, 2), m."""
+    @property
+    def limit(self) -> float:
+        """d_∞ = lim d_n, m."""
+    @overload
+    def offset(self, x: float, xdot: float) -> float: ...
+    @overload
+    def offset(self, x: ArrayLike, xdot: ArrayLike) -> float | _F64:
+        """Capture point relative to the stance foot, q = x − x* + ẋ/ω', m."""
+    @overload
+    def contains(self, x: float, xdot: float, n: int | None = None) -> bool: ...
+    @overload
+    def contains(self, x: ArrayLike, xdot: ArrayLike, n: int | None = None) -> bool | NDArray[np.bool_]:
+        """True where (x, ẋ) is in the n-step region (n defaults to n_steps)."""
+    @overload
+    def margin(self, x: float, xdot: float, n: int | None = None) -> float: ...
+    @overload
+    def margin(self, x: ArrayLike, xdot: ArrayLike, n: int | None = None) -> float | _F64:
+        """d_n − |q|, m: >= 0 inside the n-step region."""
+    @overload
+    def steps_needed(self, x: float, xdot: float) -> int: ...
+    @overload
+    def steps_needed(self, x: ArrayLike, xdot: ArrayLike) -> int | NDArray[np.int64]:
+        """Fewest steps (0 … N) that capture each state; −1 where more than N are needed."""
+    @overload
+    def xdot_bounds(self, x: float, n: int | None = None) -> tuple[float, float]: ...
+    @overload
+    def xdot_bounds(self, x: ArrayLike, n: int | None = None) -> tuple[float | _F64, float | _F64]:
+        """(lo, hi) velocity bounds (m/s) of the n-step region at CoM offsets x (m)."""
+    def plan(self, x: float, xdot: float) -> _F64:
+        """Step displacements (k,), m, of the greedy capturing strategy from (x, ẋ), each
+        relative to the foot before it; raises NotCapturableError outside the N-step region."""
+    def __eq__(self, other: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, ...]: ...
+
+@final
+class VLIPTrajectory:
+    """A VLIP run (frozen): n samples."""
+
+    @property
+    def t(self) -> _F64:
+        """Sample times, (n,), s."""
+    @property
+    def p(self) -> _F64:
+        """CoM positions, (n, 3), m."""
+    @property
+    def v(self) -> _F64:
+        """CoM velocities, (n, 3), m/s."""
+    @property
+    def a(self) -> _F64:
+        """CoM accelerations, (n, 3), m/s²."""
+    @property
+    def force(self) -> _F64:
+        """Leg force J_sᵀλ = λ (p − c), (n, 3), N."""
+    @property
+    def multiplier(self) -> _F64:
+        """λ, (n,), N/m."""
+    @property
+    def u_r(self) -> _F64:
+        """u_r applied, (n,), m²/s²."""
+    @property
+    def foot(self) -> _F64:
+        """The foot point c, (3,), m."""
+    @property
+    def status(self) -> Literal["ok", "stopped"]:
+        """"ok", or "stopped" (singular leg or blow-up; see message)."""
+    @property
+    def message(self) -> str:
+        """Why the run stopped ("" when ok)."""
+    @property
+    def dt(self) -> float:
+        """Time step, s."""
+    def __len__(self) -> int: ...
+
+@final
+class VLIP:
+    """The variable-length inverted pendulum with thrust (eqs. model_vlip,
+    model_vlip_constraint): m p̈ = m g + u_tc + J_sᵀλ, J_s p̈ = u_r, J_s = (p − c)ᵀ, foot c fixed.
+    p: CoM (3,) or (N, 3), m; u_tc: thrust at the CoM (3,) or (N, 3), N; foot c (3,) or (N, 3),
+    m (default origin); u_r (m²/s²) sets r·r̈ with r = p − c, a number, (N,), or "hold_height"
+    (the u_r that keeps p_z constant)."""
+
+    def __new__(cls, mass: float, g: float = 9.81) -> VLIP:
+        """mass: total mass (kg, > 0); g (m/s², > 0) acts along −z."""
+    @staticmethod
+    def from_params(params: Params) -> VLIP:
+        """The VLIP of a robot: its total mass and g."""
+    @property
+    def mass(self) -> float:
+        """Total mass, kg."""
+    @property
+    def g(self) -> float:
+        """Gravitational acceleration, m/s²."""
+    def acceleration(self, p: ArrayLike, u_r: ArrayLike | Literal["hold_height"], u_tc: ArrayLike | None = None, foot: ArrayLike | None = None) -> _F64:
+        """p̈, (3,) or (N, 3), m/s²."""
+    def leg_force(self, p: ArrayLike, u_r: ArrayLike | Literal["hold_height"], u_tc: ArrayLike | None = None, foot: ArrayLike | None = None) -> _F64:
+        """The leg force λ (p − c), (3,) or (N, 3), N."""
+    def u_r_hold_height(self, p: ArrayLike, u_tc: ArrayLike | None = None, foot: ArrayLike | None = None) -> float | _F64:
+        """The u_r (m²/s²) that holds the CoM height: a float or (N,)."""
+    def u_r_for_leg_accel(self, p: ArrayLike, v: ArrayLike, l_ddot: ArrayLike, foot: ArrayLike | None = None) -> float | _F64:
+        """u_r (m²/s²) for a leg-length acceleration l̈ (m/s²): u_r = l l̈ + l̇² − |ṗ|²; p (m),
+        v (m/s) (3,) or (N, 3); l_ddot a number or (N,); a float or (N,)."""
+    def simulate(
+        self,
+        p0: ArrayLike,
+        v0: ArrayLike,
+        duration: float,
+        dt: float,
+        u_r: ArrayLike | Literal["hold_height"],
+        u_tc: ArrayLike | None = None,
+        foot: ArrayLike | None = None,
+    ) -> VLIPTrajectory:
+        """Fixed-step RK4 from CoM position p0 (3,) m and velocity v0 (3,) m/s for duration s
+        with step dt s. u_r: a number, one per step (n_steps,), or "hold_height"; u_tc: None,
+        (3,) N held, or (n_steps, 3). A singular leg ends the run with status "stopped"."""
+    def __eq__(self, other: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, ...]: ...
 
 # ---- functions ------------------------------------------------------------------------------
 
