@@ -1,0 +1,699 @@
+"""Type stub of the extension module ``harpy_rs._core`` (the Rust core's pyo3 binding).
+
+Hand-written and checked against the built module by ``python -m mypy.stubtest harpy_rs._core``
+(tests/test_stubs.py). Units are SI throughout; frames and layouts are those of DESIGN.md §2:
+
+* state ``x`` (30,): R_B row-major (9), p_B (3, m), γ_hL, γ_hR, φ_hL, φ_hR, φ_kL, φ_kR (rad),
+  ω_B in the body frame (3, rad/s), ṗ_B (3, m/s), the six joint rates (rad/s) — named slices in
+  ``STATE_LAYOUT`` / ``harpy_rs.state``;
+* accelerations ``a`` (12,): ω̇_B^B (rad/s²), p̈_B (m/s²), γ̈_hL, γ̈_hR, φ̈_hL, φ̈_hR, φ̈_kL, φ̈_kR
+  (rad/s²);
+* ``u_joint`` (6,): τ_PL, τ_PR, τ_HL, τ_HR (N·m), φ̈_kL, φ̈_kR (rad/s²);
+* ``u_thrust`` (6,): f_TL, f_TR (N, inertial); ``u_ground`` (6,): f_FL, f_FR (N, inertial).
+
+Every array method of ``HarpyModel`` takes one state (30,) or a stack (N, 30) and answers with
+one result or a stack (N, …); per-state inputs may be shared (6,) or one row per state (N, 6).
+Inputs are any real array-like (converted to float64); complex, bool, object and string data,
+wrong shapes, NaN/inf and rotations with ‖R_BᵀR_B − I‖ > 1e-9 (or det −1) raise
+``InvalidInputError`` naming the field, the expected and the received value.
+"""
+
+import os
+from typing import Any, ClassVar, Literal, final, overload
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+_F64 = NDArray[np.float64]
+_Method = Literal["rk4", "semi_implicit"]
+_Status = Literal["ok", "diverged", "step_too_large", "fallen", "interrupted"]
+
+__all__ = [
+    "HarpyError",
+    "InvalidParameterError",
+    "InvalidInputError",
+    "NotCapturableError",
+    "NumericalError",
+    "SimulationError",
+    "Params",
+    "HarpyModel",
+    "Terrain",
+    "Push",
+    "Trajectory",
+    "Simulator",
+    "_panic_for_test",
+    "standing_state",
+    "simulate_walk_raw",
+    "controller_defaults",
+    "simulate_batch_raw",
+    "limit_cycle_raw",
+    "effective_gravity",
+    "thrust_acceleration",
+    "orbital_energy",
+    "capture_point",
+    "natural_frequency",
+    "time_constant",
+    "eigen_directions",
+    "time_to_fall",
+    "lip_state",
+    "capture_region",
+    "CaptureRegion",
+    "VLIP",
+    "VLIPTrajectory",
+    "STATE_LAYOUT",
+    "STATE_SIZE",
+    "__version__",
+]
+
+__version__: str
+#: Name → (start, stop) of every named block of the 30-number state vector.
+STATE_LAYOUT: dict[str, tuple[int, int]]
+#: Length of the state vector (30).
+STATE_SIZE: int
+
+# ---- exceptions ---------------------------------------------------------------------------
+
+class HarpyError(ValueError):
+    """Base class of all harpy-rs errors (a ValueError). Messages read
+    ``"<field>: expected <what>, got <value>"``."""
+
+class InvalidParameterError(HarpyError):
+    """A parameter violates a physical rule; the message names the field, the rule and the
+    offending value (e.g. the eigenvalues of a non-positive-definite inertia)."""
+
+class InvalidInputError(HarpyError):
+    """An input has the wrong shape, dtype or value (NaN/inf, a non-orthonormal R_B, dt <= 0,
+    an unknown method name, stacks of different lengths, …)."""
+
+class NotCapturableError(HarpyError):
+    """The pendulum model does not apply (g' <= 0)."""
+
+class NumericalError(HarpyError):
+    """A numerical failure inside the core that is not the caller's fault."""
+
+class SimulationError(HarpyError):
+    """A ``Simulator`` stopped (diverged, or an explicit step too large for the stiff contact).
+
+    The simulator keeps the last good state; the exception carries it."""
+
+    #: Why the run stopped: "diverged" or "step_too_large".
+    status: str
+    #: Time of the last good state, s.
+    t: float
+    #: The last good (finite) state, (30,).
+    state: _F64
+
+# ---- parameters ---------------------------------------------------------------------------
+
+@final
+class Params:
+    """Physical parameters of the Harpy model, frozen (attributes cannot be assigned; use
+    ``replace``). Names are the paper's; vectors and inertias are for the left side (the right
+    side is the mirror image y → −y). Every construction validates: positive masses, symmetric
+    positive-definite inertias (with the triangle inequality), finite lengths, non-negative ground
+    constants, mu_s >= mu_c >= 0, v_s > 0, thrust_max >= 0; a violation raises
+    ``InvalidParameterError`` naming the field.
+
+    ``Params(**overrides)`` is the preset "harpy" with keyword overrides."""
+
+    def __new__(cls, **overrides: Any) -> Params: ...
+    @staticmethod
+    def default() -> Params:
+        """The default parameters: preset "harpy" (the real robot's geometry)."""
+    @staticmethod
+    def preset(name: Literal["harpy", "lab"]) -> Params:
+        """A named preset: "harpy" (= ``default()``) or "lab" (the robot lab's MATLAB values)."""
+    def replace(self, **changes: Any) -> Params:
+        """A validated copy with some fields changed (scalars as numbers, vectors (3,), inertias
+        (3, 3))."""
+    def to_dict(self) -> dict[str, Any]:
+        """All fields as plain Python floats and nested lists (JSON/TOML friendly)."""
+    @staticmethod
+    def from_dict(d: dict[str, Any], base: Literal["harpy", "lab"] = "harpy") -> Params:
+        """From a dict of fields; fields not given come from the preset ``base``. Unknown keys
+        raise ``InvalidInputError``."""
+    @staticmethod
+    def from_toml(path: str | os.PathLike[str]) -> Params:
+        """From a TOML file: fields at the top level or in a ``[params]`` table, with an optional
+        ``preset = "lab"`` key naming the base preset."""
+    @staticmethod
+    def field_names() -> list[str]:
+        """Names of all fields, in a stable order."""
+    @property
+    def total_mass(self) -> float:
+        """Total mass m_b + 2 (m_h + m_k), kg."""
+    @property
+    def g(self) -> float:
+        """Gravitational acceleration, m/s²."""
+    @property
+    def m_b(self) -> float:
+        """Body mass (torso, pelvis motors, thrusters), kg."""
+    @property
+    def m_h(self) -> float:
+        """Hip mass at the sagittal hip joint p_H, per leg, kg."""
+    @property
+    def m_k(self) -> float:
+        """Knee mass at p_K, per leg, kg."""
+    @property
+    def i_b(self) -> _F64:
+        """Body inertia about its CoM in the body frame, (3, 3), kg·m²."""
+    @property
+    def i_h(self) -> _F64:
+        """Hip inertia in the pelvis frame (left leg), (3, 3), kg·m²."""
+    @property
+    def i_k(self) -> _F64:
+        """Knee inertia in the thigh frame (left leg), (3, 3), kg·m²."""
+    @property
+    def l1(self) -> _F64:
+        """Body CoM → frontal hip joint p_P, body frame (left), (3,), m."""
+    @property
+    def l2(self) -> _F64:
+        """Frontal → sagittal hip joint, pelvis frame (left), (3,), m."""
+    @property
+    def l3(self) -> _F64:
+        """Sagittal hip joint → knee, thigh frame (left), (3,), m."""
+    @property
+    def lt(self) -> _F64:
+        """Body CoM → thruster, body frame (left), (3,), m."""
+    @property
+    def l4a(self) -> float:
+        """Linkage crank: radius of the foot's circle about the knee-fixed centre, m."""
+    @property
+    def l4b(self) -> float:
+        """Offset of that centre below the knee in the thigh frame, m."""
+    @property
+    def k_gp(self) -> float:
+        """Ground spring, N/m."""
+    @property
+    def k_gd(self) -> float:
+        """Ground damper while compressing (zero on rebound), N·s/m."""
+    @property
+    def mu_c(self) -> float:
+        """Coulomb friction coefficient (dimensionless)."""
+    @property
+    def mu_s(self) -> float:
+        """Static (Stribeck peak) friction coefficient (dimensionless)."""
+    @property
+    def mu_v(self) -> float:
+        """Viscous friction, N·s/m (not scaled by the normal force)."""
+    @property
+    def v_s(self) -> float:
+        """Stribeck velocity, m/s."""
+    @property
+    def friction_eps(self) -> float:
+        """Width of the sign function's regularisation sgn(v) ≈ clamp(v/ε, −1, 1), m/s;
+        0 is the seed's exact sign."""
+    @property
+    def thrust_max(self) -> float:
+        """Bound on the norm of each thruster's force, N."""
+    def to_urdf(self, path: str | os.PathLike[str]) -> None:
+        """Writes the model as URDF (implemented in ``harpy_rs.export``)."""
+    def to_mjcf(self, path: str | os.PathLike[str]) -> None:
+        """Writes the model as MJCF for MuJoCo (implemented in ``harpy_rs.export``)."""
+    def __eq__(self, other: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]: ...
+
+# ---- terrain, pushes ----------------------------------------------------------------------
+
+@final
+class Terrain:
+    """Ground height under the feet (frozen). Build with ``Terrain.flat`` or ``Terrain.slope``."""
+
+    @staticmethod
+    def flat(height: float = 0.0) -> Terrain:
+        """Horizontal ground z = height (m); the default terrain is ``flat(0.0)``."""
+    @staticmethod
+    def slope(slope_x: float = 0.0, slope_y: float = 0.0, height: float = 0.0) -> Terrain:
+        """Plane z = height + slope_x·x + slope_y·y (slopes dz/dx, dz/dy, dimensionless; m)."""
+    def height(self, x: float, y: float) -> float:
+        """Ground height at (x, y), m."""
+    def __eq__(self, other: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+
+@final
+class Push:
+    """A force over a time window at a point of the body (frozen)."""
+
+    def __new__(cls, force: ArrayLike, point: ArrayLike | Literal["body"] | None = None, *, t0: float, duration: float) -> Push:
+        """``force`` (3,) N, inertial; ``point`` "body" (p_B, the default) or a (3,) offset from
+        p_B in the body frame, m; active over [t0, t0 + duration), s."""
+    @property
+    def force(self) -> _F64:
+        """Inertial force, (3,), N."""
+    @property
+    def point(self) -> _F64:
+        """Application point relative to p_B in the body frame, (3,), m."""
+    @property
+    def t0(self) -> float:
+        """Start time, s."""
+    @property
+    def duration(self) -> float:
+        """Duration, s."""
+    @property
+    def impulse(self) -> _F64:
+        """force × duration, (3,), N·s."""
+
+# ---- the model ------------------------------------------------------------------------------
+
+@final
+class HarpyModel:
+    """The full-dynamics model M(x) a + h(x) = B_j u_joint + B_t u_thrust + B_g u_ground on a
+    terrain. Immutable; every array method takes x (30,) or a stack (N, 30)."""
+
+    def __new__(cls, params: Params | None = None, terrain: Terrain | None = None) -> HarpyModel:
+        """``params`` default ``Params.default()``; ``terrain`` default ``Terrain.flat()``."""
+    @property
+    def params(self) -> Params:
+        """The model's parameters."""
+    @property
+    def terrain(self) -> Terrain:
+        """The model's terrain."""
+    def mass_matrix(self, x: ArrayLike) -> _F64:
+        """Mass matrix M(x), (12, 12) or (N, 12, 12), in the layout of the accelerations
+        (kg, kg·m, kg·m² blocks); the knee block is the identity."""
+    def bias(self, x: ArrayLike) -> _F64:
+        """Bias h(x) (velocity products and gravity), (12,) or (N, 12), N·m / N; zero in the
+        knee rows."""
+    def input_matrices(self, x: ArrayLike) -> tuple[_F64, _F64, _F64]:
+        """(B_j, B_t, B_g), each (12, 6) or (N, 12, 6): generalized forces per unit joint
+        input, thrust (N) and ground force (N)."""
+    def accelerations(self, x: ArrayLike, u_joint: ArrayLike | None = None, u_thrust: ArrayLike | None = None, u_ground: ArrayLike | None = None) -> _F64:
+        """Forward dynamics a, (12,) or (N, 12). ``u_joint``, ``u_thrust`` (6,) or (N, 6), None
+        for zeros; ``u_ground`` (6,) or (N, 6) in N, None for the ground model's forces at x."""
+    def state_derivative(self, x: ArrayLike, u_joint: ArrayLike | None = None, u_thrust: ArrayLike | None = None) -> _F64:
+        """ẋ, (30,) or (N, 30), with the ground forces of the ground model (Ṙ_B = R_B [ω_B]×)."""
+    def ground_forces(self, x: ArrayLike) -> _F64:
+        """Ground forces [f_FL, f_FR] of the compliant contact law at x, (6,) or (N, 6), N,
+        inertial."""
+    def points(self, x: ArrayLike) -> dict[str, _F64]:
+        """Named points, each (3,) or (N, 3), m, inertial: body, pelvis_l/r, hip_l/r, knee_l/r,
+        foot_l/r, thruster_l/r."""
+    def jacobians(self, x: ArrayLike) -> dict[str, _F64]:
+        """Inertial-velocity Jacobians of foot_l/r and thruster_l/r, each (3, 12) or
+        (N, 3, 12): ṗ = J [ω_B^B (rad/s), ṗ_B (m/s), the six joint rates (rad/s)] = J x[18:30]."""
+    def reduced_state(self, x: ArrayLike) -> _F64:
+        """Poincaré-section coordinates of the walking analysis, (21,) or (N, 21): CoM height
+        above the terrain (m), CoM velocity in the heading frame (m/s), roll, pitch (rad), ω_B
+        (rad/s), the six joint angles (rad) and rates (rad/s); names in
+        ``harpy_rs.walk.REDUCED_STATE_NAMES``."""
+    def energy(self, x: ArrayLike) -> tuple[Any, Any]:
+        """(kinetic, potential) energy, J; two floats for one state, two (N,) arrays for a
+        stack. The potential is measured from z = 0."""
+    def com(self, x: ArrayLike) -> tuple[_F64, _F64]:
+        """Whole-robot centre of mass (position (3,) m, velocity (3,) m/s), inertial; (N, 3)
+        each for a stack."""
+    def momentum(self, x: ArrayLike) -> tuple[_F64, _F64]:
+        """(linear momentum (3,) kg·m/s, angular momentum about the whole-robot CoM (3,)
+        kg·m²/s), inertial; (N, 3) each for a stack."""
+    def knee_torques(self, x: ArrayLike, u_ground: ArrayLike | None = None) -> _F64:
+        """Knee torques the actuators supply, (2,) or (N, 2), N·m: they balance the ground
+        force on the massless lower legs. ``u_ground`` (6,) or (N, 6), N; None: the ground
+        model's forces at x."""
+    def cop(self, x: ArrayLike) -> _F64 | np.ma.MaskedArray[Any, np.dtype[np.float64]] | None:
+        """Centre of pressure of the feet, m, inertial: (3,) for one state, None in flight; for
+        a stack an (N, 3) masked array, masked where the robot is in flight (never NaN)."""
+    def simulate(
+        self,
+        x0: ArrayLike,
+        duration: float,
+        dt: float,
+        u_joint: ArrayLike | None = None,
+        u_thrust: ArrayLike | None = None,
+        method: _Method = "rk4",
+        pushes: list[Push] | tuple[Push, ...] | None = None,
+        record_every: int = 1,
+    ) -> Trajectory:
+        """Open-loop simulation from ``x0`` (30,) for ``duration`` s with step ``dt`` s.
+        ``u_joint``/``u_thrust``: None (zeros), one (6,) vector held, or one row per step
+        (n_steps, 6). ``method`` "rk4" or "semi_implicit". The GIL is released; Ctrl-C stops
+        the run with KeyboardInterrupt. A blow-up ends the trajectory with a status (never
+        raises)."""
+
+@final
+class Trajectory:
+    """An open-loop trajectory (frozen): n recorded samples."""
+
+    @property
+    def t(self) -> _F64:
+        """Sample times, (n,), s."""
+    @property
+    def x(self) -> _F64:
+        """States, (n, 30)."""
+    @property
+    def u_ground(self) -> _F64:
+        """Ground forces [f_FL, f_FR] applied over the step starting at each sample, (n, 6), N,
+        inertial."""
+    @property
+    def status(self) -> _Status:
+        """"ok", "diverged", "step_too_large" or "interrupted"."""
+    @property
+    def message(self) -> str:
+        """Why the run stopped early ("" when status is "ok")."""
+    @property
+    def method(self) -> _Method:
+        """The integration method used."""
+    @property
+    def dt(self) -> float:
+        """Time step, s."""
+    def __len__(self) -> int: ...
+
+# ---- stepping from Python -----------------------------------------------------------------
+
+@final
+class Simulator:
+    """A stepping simulator for a controller written in Python. Each ``step`` call converts its
+    inputs once and advances the state in the core."""
+
+    def __new__(cls, params: Params, x0: ArrayLike, dt: float, method: _Method = "semi_implicit", terrain: Terrain | None = None) -> Simulator:
+        """``x0`` (30,); ``dt`` s; ``method`` default "semi_implicit" (stable on the stiff friction
+        at 1 ms steps)."""
+    def step(self, u_joint: ArrayLike | None = None, u_thrust: ArrayLike | None = None, n: int = 1, pushes: list[Push] | tuple[Push, ...] | None = None) -> _F64:
+        """Advances ``n`` steps with ``u_joint`` (6,) and ``u_thrust`` (6,) held (None: zeros) and
+        returns the new state (30,), a copy. On a blow-up the state stays at the last good one
+        and ``SimulationError`` (with .status, .t, .state) is raised, again on every later call
+        until ``reset``."""
+    @property
+    def x(self) -> _F64:
+        """Current state, (30,), a copy."""
+    @property
+    def t(self) -> float:
+        """Current time, s."""
+    @property
+    def dt(self) -> float:
+        """Time step, s."""
+    @property
+    def method(self) -> _Method:
+        """The integration method."""
+    @property
+    def ground_forces(self) -> _F64:
+        """Ground forces [f_FL, f_FR] applied over the last step, (6,), N, inertial."""
+    @property
+    def status(self) -> _Status:
+        """"ok", or why the simulator stopped."""
+    @property
+    def message(self) -> str:
+        """Why the simulator stopped ("" while status is "ok")."""
+    def reset(self, x0: ArrayLike) -> None:
+        """Restarts from ``x0`` (30,) at t = 0 (keeps params, dt and method)."""
+    def copy(self) -> Simulator:
+        """An independent copy (for branching rollouts)."""
+    def __copy__(self) -> Simulator: ...
+    def __deepcopy__(self, _memo: Any) -> Simulator: ...
+
+# ---- reduced-order model and capture point (issue 3) ---------------------------------------
+#
+# The planar functions broadcast over all their arguments like numpy ufuncs: all-scalar calls
+# return a float, otherwise an array of the broadcast shape. Invalid values (z0 <= 0, NaN, …)
+# raise InvalidInputError naming the argument and index; g_eff <= 0 raises NotCapturableError.
+
+@overload
+def effective_gravity(thrust: float, mass: float, theta_t: float = 0.0, g: float = 9.81) -> float: ...
+@overload
+def effective_gravity(thrust: ArrayLike, mass: ArrayLike, theta_t: ArrayLike = 0.0, g: ArrayLike = 9.81) -> float | _F64:
+    """Virtual buoyancy g' = g − |u| cos θ_T / m, m/s². thrust |u| >= 0 (N), mass > 0 (kg),
+    theta_t the thrust's angle from the vertical (rad, positive tilts it forward, +x), g > 0
+    (m/s²). May be <= 0 (thrust carrying the weight)."""
+@overload
+def thrust_acceleration(thrust: float, mass: float, theta_t: float = 0.0) -> float: ...
+@overload
+def thrust_acceleration(thrust: ArrayLike, mass: ArrayLike, theta_t: ArrayLike = 0.0) -> float | _F64:
+    """Horizontal thrust acceleration a_t = |u| sin θ_T / m, m/s² (negative for a backward
+    thrust component)."""
+@overload
+def orbital_energy(x: float, xdot: float, z0: float, g_eff: float, a_t: float = 0.0) -> float: ...
+@overload
+def orbital_energy(x: ArrayLike, xdot: ArrayLike, z0: ArrayLike, g_eff: ArrayLike, a_t: ArrayLike = 0.0) -> float | _F64:
+    """Orbital energy E = ½ẋ² − ½(g'/z0)(x − x*)², m²/s² (J/kg), x* = −a_t z0/g'. x: CoM
+    offset from the stance foot (m), xdot (m/s), z0 > 0 (m), g_eff > 0 (m/s²), a_t (m/s²)."""
+@overload
+def capture_point(x: float, xdot: float, z0: float, g_eff: float, a_t: float = 0.0) -> float: ...
+@overload
+def capture_point(x: ArrayLike, xdot: ArrayLike, z0: ArrayLike, g_eff: ArrayLike, a_t: ArrayLike = 0.0) -> float | _F64:
+    """Capture point x_cp = x − x* + ẋ/ω', m, in the frame of x (m; xdot m/s, z0 m, g_eff
+    m/s², a_t m/s²); ω' = √(g'/z0), x* = −a_t z0/g'."""
+@overload
+def natural_frequency(z0: float, g_eff: float) -> float: ...
+@overload
+def natural_frequency(z0: ArrayLike, g_eff: ArrayLike) -> float | _F64:
+    """ω' = √(g'/z0), 1/s (z0 m, g_eff m/s²)."""
+@overload
+def time_constant(z0: float, g_eff: float) -> float: ...
+@overload
+def time_constant(z0: ArrayLike, g_eff: ArrayLike) -> float | _F64:
+    """Divergence time constant 1/ω' = √(z0/g'), s."""
+def eigen_directions(z0: ArrayLike, g_eff: ArrayLike, a_t: ArrayLike = 0.0) -> tuple[float | _F64, _F64, _F64]:
+    """(x_star, stable, unstable): the equilibrium x* = −a_t z0/g' (m) and unit vectors (…, 2)
+    in the (x, ẋ) plane along ẋ = ∓ω'(x − x*)."""
+@overload
+def time_to_fall(x: float, xdot: float, z0: float, g_eff: float, max_excursion: float, a_t: float = 0.0) -> float: ...
+@overload
+def time_to_fall(x: ArrayLike, xdot: ArrayLike, z0: ArrayLike, g_eff: ArrayLike, max_excursion: ArrayLike, a_t: ArrayLike = 0.0) -> float | _F64:
+    """Time (s) until |x(t)| = max_excursion (> 0, m) without a step: 0 if there already, inf if
+    never."""
+@overload
+def lip_state(x: float, xdot: float, t: float, z0: float, g_eff: float, a_t: float = 0.0) -> tuple[float, float]: ...
+@overload
+def lip_state(x: ArrayLike, xdot: ArrayLike, t: ArrayLike, z0: ArrayLike, g_eff: ArrayLike, a_t: ArrayLike = 0.0) -> tuple[float | _F64, float | _F64]:
+    """The planar pendulum's state (x(t) m, ẋ(t) m/s) after time t (s), closed form."""
+def capture_region(
+    n_steps: int,
+    z0: float,
+    g_eff: float,
+    step_time: float,
+    max_step: float,
+    a_t: float = 0.0,
+    cop_range: float = 0.0,
+    first_step_time: float | None = None,
+) -> CaptureRegion:
+    """The capture regions after 0 … n_steps steps of the planar pendulum with thrust: z0 (m),
+    g_eff (m/s², > 0), step_time T > 0 (s), max_step ℓ >= 0 (m), a_t (m/s²), cop_range r >= 0
+    (m), first_step_time (s, default T)."""
+
+@final
+class CaptureRegion:
+    """N-step capture regions (frozen, picklable): the n-step region is the strip
+    |x − x* + ẋ/ω'| <= margins[n] of planar states (x m, ẋ m/s) relative to the stance foot."""
+
+    @property
+    def n_steps(self) -> int:
+        """Largest step count N computed."""
+    @property
+    def z0(self) -> float:
+        """Pendulum height, m."""
+    @property
+    def g_eff(self) -> float:
+        """Effective gravity g', m/s²."""
+    @property
+    def a_t(self) -> float:
+        """Horizontal thrust acceleration, m/s²."""
+    @property
+    def omega(self) -> float:
+        """ω' = √(g'/z0), 1/s."""
+    @property
+    def x_star(self) -> float:
+        """x* = −a_t z0/g', m."""
+    @property
+    def step_time(self) -> float:
+        """Duration of every step, s."""
+    @property
+    def max_step(self) -> float:
+        """Bound on each step's length, m."""
+    @property
+    def cop_range(self) -> float:
+        """How far the CoP may move from the foot point, m."""
+    @property
+    def first_step_time(self) -> float:
+        """Time until the first touchdown, s."""
+    @property
+    def margins(self) -> _F64:
+        """d_n for n = 0 … N, (N+1,), m."""
+    @property
+    def intervals(self) -> _F64:
+        """Intervals [−d_n, d_n] of the capture point relative to the stance foot, (N+1, 2), m."""
+    @property
+    def limit(self) -> float:
+        """d_∞ = lim d_n, m."""
+    @overload
+    def offset(self, x: float, xdot: float) -> float: ...
+    @overload
+    def offset(self, x: ArrayLike, xdot: ArrayLike) -> float | _F64:
+        """Capture point relative to the stance foot, q = x − x* + ẋ/ω', m."""
+    @overload
+    def contains(self, x: float, xdot: float, n: int | None = None) -> bool: ...
+    @overload
+    def contains(self, x: ArrayLike, xdot: ArrayLike, n: int | None = None) -> bool | NDArray[np.bool_]:
+        """True where (x, ẋ) is in the n-step region (n defaults to n_steps)."""
+    @overload
+    def margin(self, x: float, xdot: float, n: int | None = None) -> float: ...
+    @overload
+    def margin(self, x: ArrayLike, xdot: ArrayLike, n: int | None = None) -> float | _F64:
+        """d_n − |q|, m: >= 0 inside the n-step region."""
+    @overload
+    def steps_needed(self, x: float, xdot: float) -> int: ...
+    @overload
+    def steps_needed(self, x: ArrayLike, xdot: ArrayLike) -> int | NDArray[np.int64]:
+        """Fewest steps (0 … N) that capture each state; −1 where more than N are needed."""
+    @overload
+    def xdot_bounds(self, x: float, n: int | None = None) -> tuple[float, float]: ...
+    @overload
+    def xdot_bounds(self, x: ArrayLike, n: int | None = None) -> tuple[float | _F64, float | _F64]:
+        """(lo, hi) velocity bounds (m/s) of the n-step region at CoM offsets x (m)."""
+    def plan(self, x: float, xdot: float) -> _F64:
+        """Step displacements (k,), m, of the greedy capturing strategy from (x, ẋ), each
+        relative to the foot before it; raises NotCapturableError outside the N-step region."""
+    def __eq__(self, other: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, ...]: ...
+
+@final
+class VLIPTrajectory:
+    """A VLIP run (frozen): n samples."""
+
+    @property
+    def t(self) -> _F64:
+        """Sample times, (n,), s."""
+    @property
+    def p(self) -> _F64:
+        """CoM positions, (n, 3), m."""
+    @property
+    def v(self) -> _F64:
+        """CoM velocities, (n, 3), m/s."""
+    @property
+    def a(self) -> _F64:
+        """CoM accelerations, (n, 3), m/s²."""
+    @property
+    def force(self) -> _F64:
+        """Leg force J_sᵀλ = λ (p − c), (n, 3), N."""
+    @property
+    def multiplier(self) -> _F64:
+        """λ, (n,), N/m."""
+    @property
+    def u_r(self) -> _F64:
+        """u_r applied, (n,), m²/s²."""
+    @property
+    def foot(self) -> _F64:
+        """The foot point c, (3,), m."""
+    @property
+    def status(self) -> Literal["ok", "stopped"]:
+        """"ok", or "stopped" (singular leg or blow-up; see message)."""
+    @property
+    def message(self) -> str:
+        """Why the run stopped ("" when ok)."""
+    @property
+    def dt(self) -> float:
+        """Time step, s."""
+    def __len__(self) -> int: ...
+
+@final
+class VLIP:
+    """The variable-length inverted pendulum with thrust (eqs. model_vlip,
+    model_vlip_constraint): m p̈ = m g + u_tc + J_sᵀλ, J_s p̈ = u_r, J_s = (p − c)ᵀ, foot c fixed.
+    p: CoM (3,) or (N, 3), m; u_tc: thrust at the CoM (3,) or (N, 3), N; foot c (3,) or (N, 3),
+    m (default origin); u_r (m²/s²) sets r·r̈ with r = p − c, a number, (N,), or "hold_height"
+    (the u_r that keeps p_z constant)."""
+
+    def __new__(cls, mass: float, g: float = 9.81) -> VLIP:
+        """mass: total mass (kg, > 0); g (m/s², > 0) acts along −z."""
+    @staticmethod
+    def from_params(params: Params) -> VLIP:
+        """The VLIP of a robot: its total mass and g."""
+    @property
+    def mass(self) -> float:
+        """Total mass, kg."""
+    @property
+    def g(self) -> float:
+        """Gravitational acceleration, m/s²."""
+    def acceleration(self, p: ArrayLike, u_r: ArrayLike | Literal["hold_height"], u_tc: ArrayLike | None = None, foot: ArrayLike | None = None) -> _F64:
+        """p̈, (3,) or (N, 3), m/s²."""
+    def leg_force(self, p: ArrayLike, u_r: ArrayLike | Literal["hold_height"], u_tc: ArrayLike | None = None, foot: ArrayLike | None = None) -> _F64:
+        """The leg force λ (p − c), (3,) or (N, 3), N."""
+    def u_r_hold_height(self, p: ArrayLike, u_tc: ArrayLike | None = None, foot: ArrayLike | None = None) -> float | _F64:
+        """The u_r (m²/s²) that holds the CoM height: a float or (N,)."""
+    def u_r_for_leg_accel(self, p: ArrayLike, v: ArrayLike, l_ddot: ArrayLike, foot: ArrayLike | None = None) -> float | _F64:
+        """u_r (m²/s²) for a leg-length acceleration l̈ (m/s²): u_r = l l̈ + l̇² − |ṗ|²; p (m),
+        v (m/s) (3,) or (N, 3); l_ddot a number or (N,); a float or (N,)."""
+    def simulate(
+        self,
+        p0: ArrayLike,
+        v0: ArrayLike,
+        duration: float,
+        dt: float,
+        u_r: ArrayLike | Literal["hold_height"],
+        u_tc: ArrayLike | None = None,
+        foot: ArrayLike | None = None,
+    ) -> VLIPTrajectory:
+        """Fixed-step RK4 from CoM position p0 (3,) m and velocity v0 (3,) m/s for duration s
+        with step dt s. u_r: a number, one per step (n_steps,), or "hold_height"; u_tc: None,
+        (3,) N held, or (n_steps, 3). A singular leg ends the run with status "stopped"."""
+    def __eq__(self, other: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, ...]: ...
+
+# ---- functions ------------------------------------------------------------------------------
+
+def standing_state(params: Params | None = None, phi_k: float = ..., clearance: float = 0.0, terrain: Terrain | None = None) -> _F64:
+    """A symmetric standing state at rest, (30,): R_B = I, knees at ``phi_k`` rad (default: the
+    URDF zero pose, 0.4398), hips chosen so that the whole-robot CoM is exactly above the line
+    through the feet, soles ``clearance`` m above the terrain (use −m g / (2 k_gp) for the
+    static sink of the ground)."""
+
+def controller_defaults() -> dict[str, float]:
+    """The walking controller's default settings, field → value (``first_swing`` an int); the
+    single source of ``harpy_rs.ControllerConfig``'s defaults."""
+
+def simulate_walk_raw(
+    params: Params,
+    x0: ArrayLike,
+    config: dict[str, float] | None,
+    duration: float,
+    dt: float,
+    method: _Method,
+    pushes: list[Push] | tuple[Push, ...] | None,
+    record_every: int,
+    terrain: Terrain | None = None,
+    settle: float = 5.0,
+) -> dict[str, Any]:
+    """Closed-loop walking from ``x0`` (30,) for ``duration`` s at step ``dt`` s (GIL released,
+    Ctrl-C raises KeyboardInterrupt); the raw record behind ``harpy_rs.simulate_walk``, which
+    is the public entry point. Keys: t (n,) s; x (n, 30); u_joint, u_thrust, thrust_requested,
+    u_ground (n, 6); knee_torque (n, 2) N·m; thrust_saturated, cop_valid (n,) bool; cop (n, 3)
+    m; capture_point (n, 2) m; target (n, 3) m; omega (n,) 1/s; stance, phase (n,); progress
+    (n,); touchdown_t (m,) s, touchdown_foot (m,), touchdown_position (m, 3) m,
+    touchdown_state (m, 30); poincare_t, poincare_state (k, 21); stride_change, step_slip;
+    step_t, step_foot, step_position; summary (dict); status, message, t_end, steps. A fall or
+    blow-up ends the run with a status; it does not raise."""
+
+def simulate_batch_raw(runs: list[dict[str, Any]], threads: int | None = None) -> list[dict[str, Any]]:
+    """Many walks on a rayon pool with the GIL released, one dict per run in order (keys as
+    ``simulate_walk_raw``; status "error" with the message for a run whose settings were
+    refused). Each run is a dict with keys params, x0, config, duration, dt, method, pushes,
+    settle, record_every (0: summary only), terrain. The public entry point is
+    ``harpy_rs.simulate_batch``."""
+
+def limit_cycle_raw(
+    params: Params,
+    x0: ArrayLike,
+    config: dict[str, float] | None,
+    dt: float,
+    method: _Method,
+    settle_strides: int,
+    eps: float,
+    newton_steps: int,
+    tol: float,
+    continuation: list[dict[str, float]],
+    check_factor: float = 4.0,
+    terrain: Terrain | None = None,
+) -> list[dict[str, Any]]:
+    """The walk's limit cycle (GIL released): settles ``settle_strides`` strides from ``x0``
+    (30,) with ``config``, then for each config of ``continuation`` (empty: just ``config``)
+    Newton's method on the Poincaré return map at left touchdown, with central differences of
+    step ``eps`` (and ``eps × check_factor`` as a convergence check). One dict per config, keys:
+    names (section coordinates), fixed_point, image (k,), jacobian (k, k), multipliers_re/_im,
+    check_re/_im (k,), residuals, rank, tick_crossings, period_ticks, history_t (h,) s,
+    history_z (h, k) (the settling strides, first config only); the public entry point is in
+    ``harpy_rs.analysis``."""
+
+def _panic_for_test() -> None:
+    """Raises a Rust panic inside the extension (``pyo3_runtime.PanicException``), for the test
+    that the interpreter survives one."""
