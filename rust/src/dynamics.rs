@@ -111,77 +111,120 @@ pub struct Frame {
     i_k: [Matrix3<f64>; 2],
 }
 
-/// Cholesky factor M̃ = L Lᵀ of the 10×10 mass matrix with straight-line triangular solves.
-/// It sits in the step loop (one factorisation and 4–8 solves per step); the fixed-size loops
-/// here compile to about a fifth of the instructions of the generic nalgebra solve.
+/// Factor of the 10×10 mass matrix M̃ that uses its structure: the four hip-joint rows form two
+/// 2×2 blocks (the legs do not couple), so they are eliminated first in closed form and only the
+/// 6×6 Schur complement S = A − B D⁻¹ Bᵀ of the body block needs a Cholesky factor. It is the
+/// Cholesky factorisation of M̃ with the joint rows ordered first, without the products of
+/// known zeros (≈ a third of the dense 10×10 work). Requires the cross-leg joint entries of M̃ to
+/// be zero, as the tree has them (`mass_matrix_body`); a joint servo only adds to the diagonal.
 #[derive(Debug, Clone, Copy)]
 pub struct MassFactor {
-    /// Row-major lower triangle of L.
-    l: [[f64; 10]; 10],
-    inv_diag: [f64; 10],
+    /// Per leg s, D_s⁻¹ of the (γ_s, φ_hs) block as (d_gg, d_gp, d_pp).
+    d_inv: [[f64; 3]; 2],
+    /// B = M̃[0..6, 6..10] by joint column.
+    b: [[f64; 6]; 4],
+    /// W = D⁻¹ Bᵀ, by joint row.
+    w: [[f64; 6]; 4],
+    /// Row-major lower triangle of the Cholesky factor of S, and its inverse diagonal.
+    l: [[f64; 6]; 6],
+    inv_diag: [f64; 6],
 }
 
+/// Joint columns (6 + j) of leg s: γ_s is j = s, φ_hs is j = 2 + s.
+const LEG_JOINTS: [[usize; 2]; 2] = [[0, 2], [1, 3]];
+
 impl MassFactor {
+    /// None unless M̃ is positive definite.
     pub fn new(m: &Mat10) -> Option<Self> {
-        let mut l = [[0.0; 10]; 10];
-        let mut inv_diag = [0.0; 10];
-        for i in 0..10 {
-            for j in 0..=i {
-                let mut sum = m[(i, j)];
-                for k in 0..j {
-                    sum -= l[i][k] * l[j][k];
+        let mut d_inv = [[0.0; 3]; 2];
+        let mut b = [[0.0; 6]; 4];
+        let mut w = [[0.0; 6]; 4];
+        for j in 0..4 {
+            for i in 0..6 {
+                b[j][i] = m[(i, 6 + j)];
+            }
+        }
+        for (s, [g, p]) in LEG_JOINTS.iter().copied().enumerate() {
+            let (a, c, d) = (m[(6 + g, 6 + g)], m[(6 + g, 6 + p)], m[(6 + p, 6 + p)]);
+            let det = a * d - c * c;
+            if !(a > 0.0 && det > 0.0) {
+                return None;
+            }
+            let r = 1.0 / det;
+            d_inv[s] = [d * r, -c * r, a * r];
+            let [dgg, dgp, dpp] = d_inv[s];
+            for i in 0..6 {
+                w[g][i] = dgg * b[g][i] + dgp * b[p][i];
+                w[p][i] = dgp * b[g][i] + dpp * b[p][i];
+            }
+        }
+        let mut l = [[0.0; 6]; 6];
+        let mut inv_diag = [0.0; 6];
+        for i in 0..6 {
+            for k in 0..=i {
+                // S_ik = A_ik − Σ_j B_ij W_jk, then the Cholesky recurrence.
+                let mut sum = m[(i, k)];
+                for j in 0..4 {
+                    sum -= b[j][i] * w[j][k];
                 }
-                if i == j {
+                for q in 0..k {
+                    sum -= l[i][q] * l[k][q];
+                }
+                if i == k {
                     if !(sum > 0.0) {
                         return None;
                     }
-                    let d = sum.sqrt();
-                    l[i][i] = d;
-                    inv_diag[i] = 1.0 / d;
+                    let dg = sum.sqrt();
+                    l[i][i] = dg;
+                    inv_diag[i] = 1.0 / dg;
                 } else {
-                    l[i][j] = sum * inv_diag[j];
+                    l[i][k] = sum * inv_diag[k];
                 }
             }
         }
-        Some(MassFactor { l, inv_diag })
+        Some(MassFactor { d_inv, b, w, l, inv_diag })
     }
 
     /// M̃⁻¹ [b₁ … b_K] for K right-hand sides at once (the inner loops run across them).
-    pub fn solve_many<const K: usize>(&self, b: &[[f64; 10]; K]) -> [[f64; 10]; K] {
-        let l = &self.l;
-        // y[i] holds row i of all K columns.
-        let mut y = [[0.0; K]; 10];
-        for i in 0..10 {
-            let mut sum = [0.0; K];
-            for c in 0..K {
-                sum[c] = b[c][i];
-            }
-            for k in 0..i {
-                let lik = l[i][k];
-                for c in 0..K {
-                    sum[c] -= lik * y[k][c];
-                }
-            }
-            for c in 0..K {
-                y[i][c] = sum[c] * self.inv_diag[i];
-            }
-        }
-        for i in (0..10).rev() {
-            let mut sum = y[i];
-            for k in (i + 1)..10 {
-                let lki = l[k][i];
-                for c in 0..K {
-                    sum[c] -= lki * y[k][c];
-                }
-            }
-            for c in 0..K {
-                y[i][c] = sum[c] * self.inv_diag[i];
-            }
-        }
+    pub fn solve_many<const K: usize>(&self, rhs: &[[f64; 10]; K]) -> [[f64; 10]; K] {
         let mut out = [[0.0; 10]; K];
-        for i in 0..10 {
-            for c in 0..K {
-                out[c][i] = y[i][c];
+        for c in 0..K {
+            let r = &rhs[c];
+            // y_d = D⁻¹ r_d, leg by leg.
+            let mut y = [0.0; 4];
+            for (s, [g, p]) in LEG_JOINTS.iter().copied().enumerate() {
+                let [dgg, dgp, dpp] = self.d_inv[s];
+                y[g] = dgg * r[6 + g] + dgp * r[6 + p];
+                y[p] = dgp * r[6 + g] + dpp * r[6 + p];
+            }
+            // S z_a = r_a − B y_d by the Cholesky factor of S.
+            let mut z = [0.0; 6];
+            for i in 0..6 {
+                let mut sum = r[i];
+                for j in 0..4 {
+                    sum -= self.b[j][i] * y[j];
+                }
+                for q in 0..i {
+                    sum -= self.l[i][q] * z[q];
+                }
+                z[i] = sum * self.inv_diag[i];
+            }
+            for i in (0..6).rev() {
+                let mut sum = z[i];
+                for q in (i + 1)..6 {
+                    sum -= self.l[q][i] * z[q];
+                }
+                z[i] = sum * self.inv_diag[i];
+            }
+            // z_d = y_d − W z_a.
+            let o = &mut out[c];
+            o[..6].copy_from_slice(&z);
+            for j in 0..4 {
+                let mut sum = y[j];
+                for i in 0..6 {
+                    sum -= self.w[j][i] * z[i];
+                }
+                o[6 + j] = sum;
             }
         }
         out
@@ -189,23 +232,8 @@ impl MassFactor {
 
     /// M̃⁻¹ b.
     pub fn solve(&self, b: &Vec10) -> Vec10 {
-        let l = &self.l;
-        let mut y = [0.0; 10];
-        for i in 0..10 {
-            let mut sum = b[i];
-            for k in 0..i {
-                sum -= l[i][k] * y[k];
-            }
-            y[i] = sum * self.inv_diag[i];
-        }
-        for i in (0..10).rev() {
-            let mut sum = y[i];
-            for k in (i + 1)..10 {
-                sum -= l[k][i] * y[k];
-            }
-            y[i] = sum * self.inv_diag[i];
-        }
-        Vec10::from(y)
+        let [x] = self.solve_many(&[b.as_slice().try_into().expect("10 entries")]);
+        Vec10::from(x)
     }
 }
 

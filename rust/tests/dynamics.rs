@@ -197,3 +197,33 @@ fn same_inputs_give_bit_identical_results() {
     let run = || flight(&model, x0, Inputs::default(), 1e-3, 0.5, |_, _| {}).to_array();
     assert_eq!(run(), run());
 }
+
+#[test]
+fn structured_mass_factor_solves_like_a_dense_cholesky_and_refuses_indefinite_matrices() {
+    use harpy_rs::dynamics::{MassFactor, Vec10};
+    let mut rng = Rng(11);
+    let model = harpy();
+    for _ in 0..200 {
+        let x = random_state(&mut rng);
+        let mut m = model.mass_matrix_body(&model.frame(&x));
+        // A joint servo's implicit terms add to the joint diagonal only.
+        for j in 6..10 {
+            m[(j, j)] += rng.uniform(0.0, 0.5);
+        }
+        let rhs = Vec10::from_fn(|_, _| rng.uniform(-10.0, 10.0));
+        let ours = MassFactor::new(&m).expect("SPD").solve(&rhs);
+        let dense = m.cholesky().expect("SPD").solve(&rhs);
+        assert!((ours - dense).norm() <= 1e-12 * dense.norm(), "{}", (ours - dense).norm());
+        assert!((m * ours - rhs).norm() <= 1e-12 * rhs.norm());
+        let [a, b] = MassFactor::new(&m).unwrap().solve_many(&[rhs.into(), (2.0 * rhs).into()]);
+        assert_eq!(Vec10::from(a), ours);
+        assert!((Vec10::from(b) - 2.0 * ours).norm() <= 1e-12 * ours.norm());
+        // Not positive definite: through a joint block, and through the body's Schur complement.
+        let mut bad = m;
+        bad[(8, 8)] = -bad[(8, 8)];
+        assert!(MassFactor::new(&bad).is_none());
+        let mut bad = m;
+        bad[(3, 3)] = 0.0;
+        assert!(MassFactor::new(&bad).is_none());
+    }
+}
