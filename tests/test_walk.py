@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+import stat
 
 import numpy as np
 import pytest
@@ -153,8 +155,28 @@ def test_result_round_trips_through_npz(tmp_path, default_walk: hr.WalkResult) -
     assert back.config == default_walk.config and back.params == default_walk.params
     assert back.version == hr.__version__
     assert back.summary()["mean_speed"] == default_walk.summary()["mean_speed"]
-    # Written atomically: no temporary file left behind.
+    # Written atomically: no temporary file left behind, and with the permissions any new file
+    # gets under the umask (not the 0600 of a temporary file).
     assert [p.name for p in tmp_path.iterdir()] == ["walk.npz"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+
+
+def test_figures_leave_the_pyplot_backend_alone(tmp_path, default_walk: hr.WalkResult) -> None:
+    import subprocess
+    import sys
+
+    # In a fresh interpreter: importing and plotting must not switch pyplot's backend (users
+    # plot in Jupyter or a GUI).
+    code = (
+        "import matplotlib; matplotlib.use('svg'); import harpy_rs as hr; from harpy_rs import plots\n"
+        "r = hr.simulate_walk(duration=1.0)\n"
+        f"plots.walk_figures(r, {str(tmp_path)!r})\n"
+        "assert matplotlib.get_backend() == 'svg', matplotlib.get_backend()\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+    assert len(list(tmp_path.glob("*.png"))) >= 5
 
 
 def test_controller_config_matches_the_core_defaults() -> None:

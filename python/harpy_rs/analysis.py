@@ -175,7 +175,7 @@ class PushStudy:
         largest push survived per direction (simulation)."""
         from . import plots
 
-        fig, ax = plots.plt.subplots(1, 3, figsize=(15, 4.5))
+        fig, ax = plots.subplots(1, 3, figsize=(15, 4.5))
         variants = list(dict.fromkeys(r["variant"] for r in self.pendulum))
         for v in variants:
             rows = [r for r in self.pendulum if r["variant"] == v]

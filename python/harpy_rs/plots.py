@@ -1,7 +1,8 @@
 """Figures: the seed's walking figures (states, joint torques, ground forces, thrust, contact
 points and CoM path, snapshots) from a WalkResult, the stride-to-stride convergence, and the
-capture point for several g' (seed Fig. cp). Headless: matplotlib's Agg backend, PNG files
-written atomically."""
+capture point for several g' (seed Fig. cp). Figures are bare matplotlib ``Figure`` objects on an
+Agg canvas: they work without a display and leave pyplot's backend (Jupyter, a GUI) alone. PNG
+files are written atomically."""
 
 from __future__ import annotations
 
@@ -10,14 +11,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from . import _core  # noqa: E402
-from ._io import atomic_open  # noqa: E402
+from . import _core
+from ._io import atomic_open
 
 if TYPE_CHECKING:
     from .walk import WalkResult
@@ -28,12 +27,18 @@ _LEG = ("left", "right")
 
 
 def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 130) -> Path:
-    """Saves a figure as PNG atomically and closes it."""
+    """Saves a figure as PNG atomically."""
     p = Path(path)
     with atomic_open(p, "wb") as f:
         fig.savefig(f, format="png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
     return p
+
+
+def subplots(*args: Any, figsize: tuple[float, float], **kw: Any) -> tuple[Any, Any]:
+    """``plt.subplots`` without pyplot: a Figure on its own Agg canvas and its axes."""
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(*args, **kw)
 
 
 def _euler(x: np.ndarray) -> np.ndarray:
@@ -45,7 +50,7 @@ def _euler(x: np.ndarray) -> np.ndarray:
 
 
 def _states(r: WalkResult) -> Any:
-    fig, ax = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    fig, ax = subplots(3, 2, figsize=(11, 8), sharex=True)
     t, x = r.t, r.x
     com, vel = r.com()
     for k, name in enumerate("xyz"):
@@ -73,7 +78,7 @@ def _states(r: WalkResult) -> Any:
 
 
 def _torques(r: WalkResult) -> Any:
-    fig, ax = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    fig, ax = subplots(3, 1, figsize=(10, 7), sharex=True)
     for s in range(2):
         ax[0].plot(r.t, r.u_joint[:, s], label=f"frontal hip τ_P {_LEG[s]}")
         ax[1].plot(r.t, r.u_joint[:, 2 + s], label=f"sagittal hip τ_H {_LEG[s]}")
@@ -88,7 +93,7 @@ def _torques(r: WalkResult) -> Any:
 
 
 def _grf(r: WalkResult) -> Any:
-    fig, ax = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    fig, ax = subplots(3, 1, figsize=(10, 7), sharex=True)
     for k, name in enumerate("xyz"):
         for s in range(2):
             ax[k].plot(r.t, r.u_ground[:, 3 * s + k], label=f"{_LEG[s]} foot")
@@ -101,7 +106,7 @@ def _grf(r: WalkResult) -> Any:
 
 
 def _thrust(r: WalkResult) -> Any:
-    fig, ax = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+    fig, ax = subplots(2, 1, figsize=(10, 5.5), sharex=True)
     for s in range(2):
         f = r.u_thrust[:, 3 * s : 3 * s + 3]
         for k, name in enumerate("xyz"):
@@ -117,7 +122,8 @@ def _thrust(r: WalkResult) -> Any:
 
 def _contacts(r: WalkResult, top: bool) -> Any:
     com, _ = r.com()
-    fig = plt.figure(figsize=(10, 5 if top else 7))
+    fig = Figure(figsize=(10, 5 if top else 7))
+    FigureCanvasAgg(fig)
     ax = fig.add_subplot(111) if top else fig.add_subplot(111, projection="3d")
     pos, foot = r.touchdown_position, r.touchdown_foot
     sel = r.touchdown_t > 0.5
@@ -164,7 +170,7 @@ def _snapshots(r: WalkResult, n: int = 10) -> Any:
     times = np.linspace(t0, min(t0 + 2.0 * r.config["step_time"] * 3, r.t[-1]), n)
     idx = np.searchsorted(r.t, times).clip(0, len(r.t) - 1)
     pts = m.points(r.x[idx])
-    fig, ax = plt.subplots(figsize=(12, 3.5))
+    fig, ax = subplots(figsize=(12, 3.5))
     chain = ("body", "pelvis", "hip", "knee", "foot")
     for i in range(len(idx)):
         shade = 0.25 + 0.75 * i / max(1, len(idx) - 1)
@@ -184,7 +190,7 @@ def _snapshots(r: WalkResult, n: int = 10) -> Any:
 
 def _convergence(r: WalkResult) -> Any:
     t, d = r.stride_changes()
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = subplots(figsize=(8, 4))
     if len(t):
         ax.semilogy(t, d, "o-")
     ax.axhline(1e-3, color="k", ls="--", lw=0.8, label="1e-3")
@@ -215,7 +221,7 @@ def walk_figures(result: WalkResult, outdir: str | os.PathLike[str]) -> list[Pat
 def floquet_figure(cycle: Any, path: str | os.PathLike[str] | None = None) -> Any:
     """Multipliers of a LimitCycle in the unit circle, and the stride-to-stride convergence
     while settling with the rate the spectral radius predicts. Saved to `path` if given."""
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.8))
+    fig, (a, b) = subplots(1, 2, figsize=(11, 4.8))
     th = np.linspace(0, 2 * np.pi, 400)
     a.plot(np.cos(th), np.sin(th), "k-", lw=0.8)
     m = cycle.multipliers
@@ -249,11 +255,6 @@ def floquet_figure(cycle: Any, path: str | os.PathLike[str] | None = None) -> An
 # ------------------------------------------------------------------------------------------
 
 def _new_figure(figsize: tuple[float, float]):
-    # A bare Figure on an Agg canvas: works without a display and leaves pyplot's global
-    # backend alone.
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
