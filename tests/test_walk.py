@@ -202,3 +202,12 @@ def test_summary_numbers_are_physical(default_walk: hr.WalkResult) -> None:
     assert s["thrust_impulse_per_m"] == pytest.approx(0.3 * p.total_mass * p.g / s["mean_speed"], rel=0.05)
     assert s["peak_thrust"] <= p.thrust_max + 1e-9
     assert math.isfinite(s["peak_knee_torque"])
+
+
+def test_more_overlapping_pushes_than_the_core_applies_are_refused() -> None:
+    many = [hr.Push((1.0, 0.0, 0.0), t0=1.0 + 0.01 * i, duration=0.5) for i in range(9)]
+    with pytest.raises(hr.HarpyError, match="pushes"):
+        hr.simulate_walk(duration=2.0, pushes=many)
+    # Nine in a row that do not overlap are accepted.
+    seq = [hr.Push((1.0, 0.0, 0.0), t0=1.0 + 0.1 * i, duration=0.1) for i in range(9)]
+    assert hr.simulate_walk(duration=2.0, pushes=seq).status == "ok"

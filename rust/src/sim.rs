@@ -71,6 +71,25 @@ impl Push {
 /// Up to this many pushes act at the same instant (no allocation in the step loop).
 pub const MAX_ACTIVE_PUSHES: usize = 8;
 
+/// Checks every push and that no more than `MAX_ACTIVE_PUSHES` overlap (more would be dropped).
+pub fn validate_pushes(pushes: &[Push]) -> Result<()> {
+    for (i, p) in pushes.iter().enumerate() {
+        p.validate(&format!("pushes[{i}]"))?;
+    }
+    // The most pushes act at once at some push's start.
+    for (i, p) in pushes.iter().enumerate() {
+        let n = pushes.iter().filter(|q| q.t0 <= p.t0 && p.t0 < q.t0 + q.duration).count();
+        if n > MAX_ACTIVE_PUSHES {
+            return Err(HarpyError::input(
+                "pushes",
+                format!("at most {MAX_ACTIVE_PUSHES} pushes acting at the same time"),
+                format!("{n} at t = {} s (pushes[{i}] starts then)", p.t0),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Collects the pushes active over the step starting at t into a fixed buffer.
 pub fn active_pushes(pushes: &[Push], t: f64, dt: f64, buf: &mut [BodyForce; MAX_ACTIVE_PUSHES]) -> usize {
     let mut n = 0;
@@ -407,9 +426,7 @@ pub fn simulate_walk(
     if !(settings.settle.is_finite() && settings.settle >= 0.0) {
         return Err(HarpyError::input("settle", "a finite time >= 0 s", settings.settle));
     }
-    for (i, p) in pushes.iter().enumerate() {
-        p.validate(&format!("pushes[{i}]"))?;
-    }
+    validate_pushes(pushes)?;
     let mut lp = ClosedLoop::new(model, x0, cfg, settings.dt, settings.method)?;
     let n_ticks = (settings.duration / cfg.control_dt).round() as usize;
     let keep = settings.record_every > 0;

@@ -133,6 +133,7 @@ pub fn pushes_from(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Push>> {
             out.push(p.get().inner);
         }
     }
+    crate::sim::validate_pushes(&out).py()?;
     Ok(out)
 }
 
