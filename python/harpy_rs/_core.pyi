@@ -19,6 +19,7 @@ wrong shapes, NaN/inf and rotations with ‖R_BᵀR_B − I‖ > 1e-9 (or det �
 """
 
 import os
+from collections.abc import Callable
 from typing import Any, ClassVar, Literal, final, overload
 
 import numpy as np
@@ -653,9 +654,11 @@ def simulate_walk_raw(
     record_every: int,
     terrain: Terrain | None = None,
     settle: float = 5.0,
+    progress: Callable[[float], object] | None = None,
 ) -> dict[str, Any]:
     """Closed-loop walking from ``x0`` (30,) for ``duration`` s at step ``dt`` s (GIL released,
-    Ctrl-C raises KeyboardInterrupt); the raw record behind ``harpy_rs.simulate_walk``, which
+    Ctrl-C raises KeyboardInterrupt; ``progress(t)`` is called with the simulated time done about
+    once per simulated second, and an exception there stops the run and propagates); the raw record behind ``harpy_rs.simulate_walk``, which
     is the public entry point. Keys: t (n,) s; x (n, 30); u_joint, u_thrust, thrust_requested,
     u_ground (n, 6); knee_torque (n, 2) N·m; thrust_saturated, cop_valid (n,) bool; cop (n, 3)
     m; capture_point (n, 2) m; target (n, 3) m; omega (n,) 1/s; stance, phase (n,); progress

@@ -2,7 +2,8 @@
 
     harpy-rs walk      drop Harpy slightly above flat ground, walk with the thrust-aware
                        capture-point controller, converge to a limit cycle; write the result
-                       (.npz), a summary (.json) and the seed's figures; print the summary
+                       (.npz), a summary (.json), the seed's figures and an animation; print
+                       the summary
     harpy-rs params    print a preset's parameters (TOML)
     harpy-rs export    write the model as URDF and/or MJCF
 """
@@ -22,10 +23,22 @@ from . import _core
 from ._io import atomic_write_text
 
 
+_PRESETS = ("harpy", "lab")
+
+
 def _load_params(args: argparse.Namespace) -> _core.Params:
+    # --params takes a preset name or a TOML file; --preset only a name.
+    if args.params in _PRESETS:
+        return _core.Params.preset(args.params)
     if args.params:
         return _core.Params.from_toml(args.params)
     return _core.Params.preset(args.preset)
+
+
+def _params_label(args: argparse.Namespace) -> str:
+    if args.params in _PRESETS or not args.params:
+        return f"preset {args.params or args.preset}"
+    return str(args.params)
 
 
 def _load_config(path: str | None) -> dict[str, Any]:
@@ -60,11 +73,11 @@ def cmd_walk(args: argparse.Namespace) -> int:
     pushes = [_push(s) for s in args.push]
     print(f"harpy-rs {_core.__version__}: walking {args.duration:g} s at {args.speed if args.speed is not None else config.get('speed', 0.3)} m/s, "
           f"thrust fraction {args.thrust_fraction if args.thrust_fraction is not None else config.get('thrust_fraction', 0.3)}, "
-          f"dropped {args.drop * 100:g} cm ({'preset ' + args.preset if not args.params else args.params})")
+          f"dropped {args.drop * 100:g} cm ({_params_label(args)})")
     t0 = time.perf_counter()
     result = simulate_walk(
         duration=args.duration, speed=args.speed, thrust_fraction=args.thrust_fraction, params=params, config=config or None,
-        pushes=pushes, dt=args.dt, method=args.method, drop_height=args.drop,
+        pushes=pushes, dt=args.dt, method=args.method, drop_height=args.drop, progress=not args.no_progress,
     )
     wall = time.perf_counter() - t0
     out = Path(args.out)
@@ -76,9 +89,16 @@ def cmd_walk(args: argparse.Namespace) -> int:
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     figures = []
     if not args.no_figures:
-        from .plots import walk_figures
+        from .plots import capture_point_vs_g, walk_figures, walk_animation
 
         figures = walk_figures(result, out / "figures")
+        g = params.g
+        frac = float(result.config["thrust_fraction"])
+        capture_point_vs_g(out / "figures" / "capture_point_vs_g.png", thrust_fractions=sorted({0.0, frac, min(0.9, 2 * frac if frac > 0 else 0.3)}),
+                           z0=float(result.config["z0"]), g=g, step_time=float(result.config["step_time"]), max_step=float(result.config["max_step"]))
+        figures.append(out / "figures" / "capture_point_vs_g.png")
+        if not args.no_animation:
+            figures.append(walk_animation(result, out / "figures" / "walk.mp4"))
     rows = [
         ("status", summary["status"] + (f" ({summary['message']})" if summary["message"] else "")),
         ("simulated time (s)", summary["duration"]),
@@ -98,6 +118,8 @@ def cmd_walk(args: argparse.Namespace) -> int:
     for k, v in rows:
         print(f"  {k:<{width}}  {_fmt(v)}")
     print(f"wrote {out / 'walk.npz'}, {out / 'summary.json'}" + (f" and {len(figures)} figures in {out / 'figures'}" if figures else ""))
+    for f in figures:
+        print(f"  {f}")
     return 0 if result.status == "ok" else 1
 
 
@@ -127,8 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
 
     def add_params(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--preset", default="harpy", choices=["harpy", "lab"], help="parameter preset (default: harpy)")
-        p.add_argument("--params", help="TOML file of parameters (overrides --preset)")
+        p.add_argument("--preset", default="harpy", choices=list(_PRESETS), help="parameter preset (default: harpy)")
+        p.add_argument("--params", metavar="harpy|lab|FILE.toml", help="a preset or a TOML file of parameters (overrides --preset)")
 
     w = sub.add_parser("walk", help="walk Harpy and write results and figures")
     add_params(w)
@@ -141,7 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--drop", type=float, default=0.02, help="start height of the soles above the ground, m (default 0.02)")
     w.add_argument("--push", action="append", default=[], metavar="FX,FY,FZ,T0,DUR", help="a push on the body CoM (repeatable)")
     w.add_argument("--out", default="harpy_out", help="output directory (default harpy_out)")
-    w.add_argument("--no-figures", action="store_true", help="skip the figures")
+    w.add_argument("--no-figures", action="store_true", help="skip the figures and the animation")
+    w.add_argument("--no-animation", action="store_true", help="skip the animation (MP4, or GIF without ffmpeg)")
+    w.add_argument("--no-progress", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_walk)
 
     p = sub.add_parser("params", help="print parameters")

@@ -7,7 +7,7 @@ files are written atomically."""
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -16,12 +16,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from . import _core
-from ._io import atomic_open
+from ._io import _UMASK, atomic_open
 
 if TYPE_CHECKING:
     from .walk import WalkResult
 
-__all__ = ["walk_figures", "save_figure", "floquet_figure", "capture_point_vs_g"]
+__all__ = ["walk_figures", "walk_animation", "save_figure", "floquet_figure", "capture_point_vs_g"]
 
 _LEG = ("left", "right")
 
@@ -216,6 +216,89 @@ def walk_figures(result: WalkResult, outdir: str | os.PathLike[str]) -> list[Pat
         "convergence.png": _convergence(result),
     }
     return [save_figure(fig, out / name) for name, fig in figs.items()]
+
+
+def walk_animation(result: WalkResult, path: str | os.PathLike[str], *, fps: int = 25, speed: float = 1.0, size: tuple[int, int] = (800, 352)) -> Path:
+    """Side-view stick-figure animation of a walk (both legs, net thrust, ground forces), the
+    camera following the CoM. MP4 (H.264) through the ffmpeg binary that ships with the
+    ``imageio-ffmpeg`` wheel; if that cannot run, a GIF (Pillow) with the suffix changed.
+    ``speed`` > 1 plays faster than real time. Frames are drawn with Pillow (a few ms each, where
+    matplotlib takes tens). Written atomically; returns the path written."""
+    from PIL import Image, ImageDraw
+
+    r = result
+    target = Path(path)
+    w, h = size
+    frame_times = np.arange(r.t[0], r.t[-1], speed / fps)
+    idx = np.searchsorted(r.t, frame_times).clip(0, len(r.t) - 1)
+    pts = r.model.points(r.x[idx])
+    com, _ = r.com()
+    com = com[idx]
+    forces = r.u_ground[idx].reshape(-1, 2, 3)
+    thrust = r.u_thrust[idx].reshape(-1, 2, 3).sum(axis=1)
+    newton = 0.4 / (r.model.params.total_mass * r.model.params.g)  # m per N: the weight is 0.4 m
+    px = h / 0.9  # pixels per m: 0.9 m of height in view
+    ground_px = h - int(0.06 * px)
+    colours = ((40, 60, 200), (200, 50, 30))
+    chain = ("pelvis", "hip", "knee", "foot")
+
+    def frames() -> Iterator[np.ndarray]:
+        for k in range(len(idx)):
+            img = Image.new("RGB", (w, h), "white")
+            d = ImageDraw.Draw(img)
+            cx = com[k, 0]
+
+            def to_px(p: np.ndarray) -> tuple[float, float]:
+                return (w / 2 + (p[0] - cx) * px, ground_px - p[2] * px)
+
+            d.line([(0, ground_px), (w, ground_px)], fill="black", width=1)
+            for tick in np.arange(np.floor(cx - w / 2 / px), cx + w / 2 / px + 1, 0.25):  # floor marks
+                x_t = to_px(np.array([tick, 0.0, 0.0]))[0]
+                d.line([(x_t, ground_px), (x_t, ground_px + 6)], fill="gray")
+            for s, suf in enumerate(("l", "r")):
+                line = [to_px(pts["body"][k])] + [to_px(pts[f"{c}_{suf}"][k]) for c in chain]
+                d.line(line, fill=colours[s], width=4, joint="curve")
+                foot = pts[f"foot_{suf}"][k]
+                d.line([to_px(foot), to_px(foot + newton * forces[k, s])], fill=colours[s] + (0,), width=2)
+            mid = 0.5 * (pts["thruster_l"][k] + pts["thruster_r"][k])
+            d.line([to_px(pts["body"][k]), to_px(mid)], fill=(90, 90, 90), width=7)  # torso
+            d.line([to_px(mid), to_px(mid + newton * thrust[k])], fill=(240, 140, 0), width=4)
+            c = to_px(com[k])
+            d.ellipse([c[0] - 4, c[1] - 4, c[0] + 4, c[1] + 4], fill="black")
+            d.text((8, 8), f"t = {frame_times[k]:5.2f} s   x = {cx:5.2f} m   (orange: net thrust; lines at the feet: ground forces)", fill="black")
+            yield np.asarray(img)
+
+    target.parent.mkdir(parents=True, exist_ok=True)
+
+    def save(suffix: str, write: Callable[[Path], None]) -> Path:
+        # Encoders need a file name: write a hidden partial file beside the target, then move it.
+        out = target.with_suffix(suffix)
+        tmp = out.with_name(f".{out.stem}.partial{suffix}")
+        try:
+            write(tmp)
+            os.chmod(tmp, 0o666 & ~_UMASK)
+            os.replace(tmp, out)
+        finally:
+            tmp.unlink(missing_ok=True)
+        return out
+
+    def mp4(tmp: Path) -> None:
+        import imageio_ffmpeg
+
+        gen = imageio_ffmpeg.write_frames(str(tmp), (w, h), fps=fps, codec="libx264", macro_block_size=16, output_params=["-f", "mp4"])
+        gen.send(None)
+        for f in frames():
+            gen.send(f)
+        gen.close()
+
+    def gif(tmp: Path) -> None:
+        imgs = [Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE, colors=16) for f in frames()]
+        imgs[0].save(tmp, format="GIF", save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0)
+
+    try:
+        return save(".mp4", mp4)
+    except (ImportError, RuntimeError, OSError):
+        return save(".gif", gif)
 
 
 def floquet_figure(cycle: Any, path: str | os.PathLike[str] | None = None) -> Any:

@@ -11,7 +11,7 @@ import dataclasses
 import json
 import math
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -297,6 +297,7 @@ def simulate_walk(
     drop_height: float = 0.02,
     terrain: _core.Terrain | None = None,
     settle: float = 5.0,
+    progress: bool | Callable[[float], Any] | None = None,
 ) -> WalkResult:
     """Walks Harpy with the thrust-aware capture-point controller (seed section IV).
 
@@ -306,6 +307,8 @@ def simulate_walk(
     same fields of `config`. Integrator step `dt` (default 1 ms, semi-implicit contact); the
     controller runs at config.control_dt. A fall or a blow-up ends the run with
     ``status`` "fallen" / "diverged"; it does not raise. Releases the GIL; Ctrl-C stops it.
+    ``progress=True`` shows a tqdm bar in simulated seconds; a callable is called with the
+    simulated time done (about once per simulated second; an exception there stops the run).
     """
     p = params if params is not None else _core.Params.default()
     pushes = list(pushes)
@@ -314,7 +317,26 @@ def simulate_walk(
         x0 = _core.standing_state(p, clearance=drop_height, terrain=terrain)
     if record_every < 1:
         raise _core.InvalidInputError(f"record_every: expected an integer >= 1 (simulate_batch runs without records), got {record_every}")
-    raw = _core.simulate_walk_raw(p, x0, cfg, float(duration), float(dt), method, pushes, int(record_every), terrain, float(settle))
+    bar = None
+    if progress is True:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=float(duration), unit="sim s", desc="walking", bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} sim s [{elapsed}]")
+
+        def report(t: float) -> None:
+            bar.update(t - bar.n)
+
+        callback: Callable[[float], Any] | None = report
+    else:
+        callback = progress or None
+    raw = None
+    try:
+        raw = _core.simulate_walk_raw(p, x0, cfg, float(duration), float(dt), method, pushes, int(record_every), terrain, float(settle), callback)
+    finally:
+        if bar is not None:
+            if raw is not None:
+                bar.update(float(raw["t_end"]) - bar.n)
+            bar.close()
     settings = {"duration": float(duration), "dt": float(dt), "method": method, "record_every": int(record_every), "settle": float(settle),
                 "drop_height": float(drop_height), "pushes": [
                     {"force": pu.force.tolist(), "point": pu.point.tolist(), "t0": pu.t0, "duration": pu.duration} for pu in pushes

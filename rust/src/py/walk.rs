@@ -120,7 +120,7 @@ fn record_to_dict<'py>(py: Python<'py>, rec: WalkRecord) -> PyResult<Bound<'py, 
 /// Runs the walking controller in closed loop (GIL released). Arguments are validated here;
 /// falls and blow-ups end the run with a status, they do not raise.
 #[pyfunction]
-#[pyo3(signature = (params, x0, config, duration, dt, method, pushes, record_every, terrain = None, settle = 5.0))]
+#[pyo3(signature = (params, x0, config, duration, dt, method, pushes, record_every, terrain = None, settle = 5.0, progress = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate_walk_raw<'py>(
     py: Python<'py>,
@@ -134,18 +134,42 @@ pub fn simulate_walk_raw<'py>(
     record_every: usize,
     terrain: Option<PyRef<'py, PyTerrain>>,
     settle: f64,
+    progress: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let model = Model::new(params.inner, terrain.map(|t| t.inner).unwrap_or_default()).py()?;
     let x = State::from_slice("x0", &fixed::<NX>(x0, "x0", &[NX])?).py()?;
     let cfg = config_from(config)?;
     let settings = WalkSettings { duration, dt, method: Method::parse(method).py()?, record_every, settle };
     let pushes = pushes_from(pushes)?;
+    // The core polls for Ctrl-C every INTERRUPT_EVERY / 4 ticks; the same poll reports the
+    // simulated time done to `progress(t)`. An exception there stops the run and is raised.
+    let ticks_per_poll = (crate::sim::INTERRUPT_EVERY / 4) as f64;
+    let mut polls = 0usize;
+    let mut callback_error: Option<PyErr> = None;
     let rec = py
         .detach(|| {
-            let mut interrupt = || Python::attach(|py| py.check_signals().is_err());
+            let mut interrupt = || {
+                polls += 1;
+                Python::attach(|py| {
+                    if py.check_signals().is_err() {
+                        return true;
+                    }
+                    if let Some(cb) = &progress {
+                        let t = (polls as f64 * ticks_per_poll * cfg.control_dt).min(duration);
+                        if let Err(e) = cb.call1(py, (t,)) {
+                            callback_error = Some(e);
+                            return true;
+                        }
+                    }
+                    false
+                })
+            };
             simulate_walk(&model, &x, &cfg, &settings, &pushes, &mut interrupt)
         })
         .py()?;
+    if let Some(e) = callback_error {
+        return Err(e);
+    }
     if rec.status == Status::Interrupted {
         return Err(to_py(HarpyError::Interrupted));
     }
