@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+import stat
 
 import numpy as np
 import pytest
@@ -130,6 +132,15 @@ def test_fall_is_a_status_not_an_exception() -> None:
     assert np.all(np.isfinite(r.x))
 
 
+def test_a_push_too_big_to_catch_is_a_fall_not_a_blow_up() -> None:
+    # 2 N·s just before touchdown: the step is committed, the next ones cannot catch the
+    # capture point, and the robot runs away and trips. Its legs must stay stable in the air
+    # (no "diverged" from the stance gains on an unloaded leg).
+    r = hr.simulate_walk(duration=15.0, pushes=[hr.Push((20.0, 0.0, 0.0), t0=10.15, duration=0.1)])
+    assert r.status == "fallen", r.message
+    assert np.all(np.isfinite(r.x)) and np.abs(r.x[:, 18:]).max() < 100.0
+
+
 def test_walk_is_deterministic() -> None:
     a = hr.simulate_walk(duration=3.0)
     b = hr.simulate_walk(duration=3.0)
@@ -144,8 +155,28 @@ def test_result_round_trips_through_npz(tmp_path, default_walk: hr.WalkResult) -
     assert back.config == default_walk.config and back.params == default_walk.params
     assert back.version == hr.__version__
     assert back.summary()["mean_speed"] == default_walk.summary()["mean_speed"]
-    # Written atomically: no temporary file left behind.
+    # Written atomically: no temporary file left behind, and with the permissions any new file
+    # gets under the umask (not the 0600 of a temporary file).
     assert [p.name for p in tmp_path.iterdir()] == ["walk.npz"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+
+
+def test_figures_leave_the_pyplot_backend_alone(tmp_path, default_walk: hr.WalkResult) -> None:
+    import subprocess
+    import sys
+
+    # In a fresh interpreter: importing and plotting must not switch pyplot's backend (users
+    # plot in Jupyter or a GUI).
+    code = (
+        "import matplotlib; matplotlib.use('svg'); import harpy_rs as hr; from harpy_rs import plots\n"
+        "r = hr.simulate_walk(duration=1.0)\n"
+        f"plots.walk_figures(r, {str(tmp_path)!r})\n"
+        "assert matplotlib.get_backend() == 'svg', matplotlib.get_backend()\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+    assert len(list(tmp_path.glob("*.png"))) >= 5
 
 
 def test_controller_config_matches_the_core_defaults() -> None:
@@ -171,3 +202,12 @@ def test_summary_numbers_are_physical(default_walk: hr.WalkResult) -> None:
     assert s["thrust_impulse_per_m"] == pytest.approx(0.3 * p.total_mass * p.g / s["mean_speed"], rel=0.05)
     assert s["peak_thrust"] <= p.thrust_max + 1e-9
     assert math.isfinite(s["peak_knee_torque"])
+
+
+def test_more_overlapping_pushes_than_the_core_applies_are_refused() -> None:
+    many = [hr.Push((1.0, 0.0, 0.0), t0=1.0 + 0.01 * i, duration=0.5) for i in range(9)]
+    with pytest.raises(hr.HarpyError, match="pushes"):
+        hr.simulate_walk(duration=2.0, pushes=many)
+    # Nine in a row that do not overlap are accepted.
+    seq = [hr.Push((1.0, 0.0, 0.0), t0=1.0 + 0.1 * i, duration=0.1) for i in range(9)]
+    assert hr.simulate_walk(duration=2.0, pushes=seq).status == "ok"

@@ -1,39 +1,44 @@
 """Figures: the seed's walking figures (states, joint torques, ground forces, thrust, contact
 points and CoM path, snapshots) from a WalkResult, the stride-to-stride convergence, and the
-capture point for several g' (seed Fig. cp). Headless: matplotlib's Agg backend, PNG files
-written atomically."""
+capture point for several g' (seed Fig. cp). Figures are bare matplotlib ``Figure`` objects on an
+Agg canvas: they work without a display and leave pyplot's backend (Jupyter, a GUI) alone. PNG
+files are written atomically."""
 
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from . import _core  # noqa: E402
-from ._io import atomic_open  # noqa: E402
+from . import _core
+from ._io import _UMASK, atomic_open
 
 if TYPE_CHECKING:
     from .walk import WalkResult
 
-__all__ = ["walk_figures", "save_figure", "floquet_figure", "capture_point_vs_g"]
+__all__ = ["walk_figures", "walk_animation", "save_figure", "floquet_figure", "capture_point_vs_g"]
 
 _LEG = ("left", "right")
 
 
 def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 130) -> Path:
-    """Saves a figure as PNG atomically and closes it."""
+    """Saves a figure as PNG atomically."""
     p = Path(path)
     with atomic_open(p, "wb") as f:
         fig.savefig(f, format="png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
     return p
+
+
+def subplots(*args: Any, figsize: tuple[float, float], **kw: Any) -> tuple[Any, Any]:
+    """``plt.subplots`` without pyplot: a Figure on its own Agg canvas and its axes."""
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(*args, **kw)
 
 
 def _euler(x: np.ndarray) -> np.ndarray:
@@ -45,7 +50,7 @@ def _euler(x: np.ndarray) -> np.ndarray:
 
 
 def _states(r: WalkResult) -> Any:
-    fig, ax = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    fig, ax = subplots(3, 2, figsize=(11, 8), sharex=True)
     t, x = r.t, r.x
     com, vel = r.com()
     for k, name in enumerate("xyz"):
@@ -73,7 +78,7 @@ def _states(r: WalkResult) -> Any:
 
 
 def _torques(r: WalkResult) -> Any:
-    fig, ax = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    fig, ax = subplots(3, 1, figsize=(10, 7), sharex=True)
     for s in range(2):
         ax[0].plot(r.t, r.u_joint[:, s], label=f"frontal hip τ_P {_LEG[s]}")
         ax[1].plot(r.t, r.u_joint[:, 2 + s], label=f"sagittal hip τ_H {_LEG[s]}")
@@ -88,7 +93,7 @@ def _torques(r: WalkResult) -> Any:
 
 
 def _grf(r: WalkResult) -> Any:
-    fig, ax = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    fig, ax = subplots(3, 1, figsize=(10, 7), sharex=True)
     for k, name in enumerate("xyz"):
         for s in range(2):
             ax[k].plot(r.t, r.u_ground[:, 3 * s + k], label=f"{_LEG[s]} foot")
@@ -101,7 +106,7 @@ def _grf(r: WalkResult) -> Any:
 
 
 def _thrust(r: WalkResult) -> Any:
-    fig, ax = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+    fig, ax = subplots(2, 1, figsize=(10, 5.5), sharex=True)
     for s in range(2):
         f = r.u_thrust[:, 3 * s : 3 * s + 3]
         for k, name in enumerate("xyz"):
@@ -117,7 +122,8 @@ def _thrust(r: WalkResult) -> Any:
 
 def _contacts(r: WalkResult, top: bool) -> Any:
     com, _ = r.com()
-    fig = plt.figure(figsize=(10, 5 if top else 7))
+    fig = Figure(figsize=(10, 5 if top else 7))
+    FigureCanvasAgg(fig)
     ax = fig.add_subplot(111) if top else fig.add_subplot(111, projection="3d")
     pos, foot = r.touchdown_position, r.touchdown_foot
     sel = r.touchdown_t > 0.5
@@ -164,7 +170,7 @@ def _snapshots(r: WalkResult, n: int = 10) -> Any:
     times = np.linspace(t0, min(t0 + 2.0 * r.config["step_time"] * 3, r.t[-1]), n)
     idx = np.searchsorted(r.t, times).clip(0, len(r.t) - 1)
     pts = m.points(r.x[idx])
-    fig, ax = plt.subplots(figsize=(12, 3.5))
+    fig, ax = subplots(figsize=(12, 3.5))
     chain = ("body", "pelvis", "hip", "knee", "foot")
     for i in range(len(idx)):
         shade = 0.25 + 0.75 * i / max(1, len(idx) - 1)
@@ -184,7 +190,7 @@ def _snapshots(r: WalkResult, n: int = 10) -> Any:
 
 def _convergence(r: WalkResult) -> Any:
     t, d = r.stride_changes()
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = subplots(figsize=(8, 4))
     if len(t):
         ax.semilogy(t, d, "o-")
     ax.axhline(1e-3, color="k", ls="--", lw=0.8, label="1e-3")
@@ -212,10 +218,93 @@ def walk_figures(result: WalkResult, outdir: str | os.PathLike[str]) -> list[Pat
     return [save_figure(fig, out / name) for name, fig in figs.items()]
 
 
+def walk_animation(result: WalkResult, path: str | os.PathLike[str], *, fps: int = 25, speed: float = 1.0, size: tuple[int, int] = (800, 352)) -> Path:
+    """Side-view stick-figure animation of a walk (both legs, net thrust, ground forces), the
+    camera following the CoM. MP4 (H.264) through the ffmpeg binary that ships with the
+    ``imageio-ffmpeg`` wheel; if that cannot run, a GIF (Pillow) with the suffix changed.
+    ``speed`` > 1 plays faster than real time. Frames are drawn with Pillow (a few ms each, where
+    matplotlib takes tens). Written atomically; returns the path written."""
+    from PIL import Image, ImageDraw
+
+    r = result
+    target = Path(path)
+    w, h = size
+    frame_times = np.arange(r.t[0], r.t[-1], speed / fps)
+    idx = np.searchsorted(r.t, frame_times).clip(0, len(r.t) - 1)
+    pts = r.model.points(r.x[idx])
+    com, _ = r.com()
+    com = com[idx]
+    forces = r.u_ground[idx].reshape(-1, 2, 3)
+    thrust = r.u_thrust[idx].reshape(-1, 2, 3).sum(axis=1)
+    newton = 0.4 / (r.model.params.total_mass * r.model.params.g)  # m per N: the weight is 0.4 m
+    px = h / 0.9  # pixels per m: 0.9 m of height in view
+    ground_px = h - int(0.06 * px)
+    colours = ((40, 60, 200), (200, 50, 30))
+    chain = ("pelvis", "hip", "knee", "foot")
+
+    def frames() -> Iterator[np.ndarray]:
+        for k in range(len(idx)):
+            img = Image.new("RGB", (w, h), "white")
+            d = ImageDraw.Draw(img)
+            cx = com[k, 0]
+
+            def to_px(p: np.ndarray) -> tuple[float, float]:
+                return (w / 2 + (p[0] - cx) * px, ground_px - p[2] * px)
+
+            d.line([(0, ground_px), (w, ground_px)], fill="black", width=1)
+            for tick in np.arange(np.floor(cx - w / 2 / px), cx + w / 2 / px + 1, 0.25):  # floor marks
+                x_t = to_px(np.array([tick, 0.0, 0.0]))[0]
+                d.line([(x_t, ground_px), (x_t, ground_px + 6)], fill="gray")
+            for s, suf in enumerate(("l", "r")):
+                line = [to_px(pts["body"][k])] + [to_px(pts[f"{c}_{suf}"][k]) for c in chain]
+                d.line(line, fill=colours[s], width=4, joint="curve")
+                foot = pts[f"foot_{suf}"][k]
+                d.line([to_px(foot), to_px(foot + newton * forces[k, s])], fill=colours[s] + (0,), width=2)
+            mid = 0.5 * (pts["thruster_l"][k] + pts["thruster_r"][k])
+            d.line([to_px(pts["body"][k]), to_px(mid)], fill=(90, 90, 90), width=7)  # torso
+            d.line([to_px(mid), to_px(mid + newton * thrust[k])], fill=(240, 140, 0), width=4)
+            c = to_px(com[k])
+            d.ellipse([c[0] - 4, c[1] - 4, c[0] + 4, c[1] + 4], fill="black")
+            d.text((8, 8), f"t = {frame_times[k]:5.2f} s   x = {cx:5.2f} m   (orange: net thrust; lines at the feet: ground forces)", fill="black")
+            yield np.asarray(img)
+
+    target.parent.mkdir(parents=True, exist_ok=True)
+
+    def save(suffix: str, write: Callable[[Path], None]) -> Path:
+        # Encoders need a file name: write a hidden partial file beside the target, then move it.
+        out = target.with_suffix(suffix)
+        tmp = out.with_name(f".{out.stem}.partial{suffix}")
+        try:
+            write(tmp)
+            os.chmod(tmp, 0o666 & ~_UMASK)
+            os.replace(tmp, out)
+        finally:
+            tmp.unlink(missing_ok=True)
+        return out
+
+    def mp4(tmp: Path) -> None:
+        import imageio_ffmpeg
+
+        gen = imageio_ffmpeg.write_frames(str(tmp), (w, h), fps=fps, codec="libx264", macro_block_size=16, output_params=["-f", "mp4"])
+        gen.send(None)
+        for f in frames():
+            gen.send(f)
+        gen.close()
+
+    def gif(tmp: Path) -> None:
+        imgs = [Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE, colors=16) for f in frames()]
+        imgs[0].save(tmp, format="GIF", save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0)
+
+    try:
+        return save(".mp4", mp4)
+    except (ImportError, RuntimeError, OSError):
+        return save(".gif", gif)
+
+
 def floquet_figure(cycle: Any, path: str | os.PathLike[str] | None = None) -> Any:
     """Multipliers of a LimitCycle in the unit circle, and the stride-to-stride convergence
     while settling with the rate the spectral radius predicts. Saved to `path` if given."""
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.8))
+    fig, (a, b) = subplots(1, 2, figsize=(11, 4.8))
     th = np.linspace(0, 2 * np.pi, 400)
     a.plot(np.cos(th), np.sin(th), "k-", lw=0.8)
     m = cycle.multipliers
@@ -249,11 +338,6 @@ def floquet_figure(cycle: Any, path: str | os.PathLike[str] | None = None) -> An
 # ------------------------------------------------------------------------------------------
 
 def _new_figure(figsize: tuple[float, float]):
-    # A bare Figure on an Agg canvas: works without a display and leaves pyplot's global
-    # backend alone.
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
