@@ -129,8 +129,8 @@ def bench_throughput(rounds: int, n: int, duration: float) -> dict[str, Any]:
         out[None].append(measure(lambda: hr.simulate_batch(runs, threads=None)))
     sim = n * duration
     res: dict[str, Any] = {"n": n, "duration": duration}
-    for th, samples in out.items():
-        key = str(th)
+    for nthreads, samples in out.items():
+        key = str(nthreads)
         res[key] = {
             "rate": med([sim / s.wall for s in samples]),
             "rate_quiet": med([sim / s.wall for s in quiet(samples)]),
@@ -258,7 +258,7 @@ def bench_sweep(rounds: int, n: int, duration: float, tmp: Path, dask: bool) -> 
 
 
 def versions() -> str:
-    import pyarrow
+    import pyarrow  # type: ignore[import-untyped]
 
     parts = [f"Python {platform.python_version()}", f"numpy {np.__version__}", f"pyarrow {pyarrow.__version__}", f"harpy-rs {hr.__version__}"]
     try:

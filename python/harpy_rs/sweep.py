@@ -124,7 +124,7 @@ from ._io import atomic_open
 from .walk import ControllerConfig, simulate_batch
 
 if TYPE_CHECKING:  # pragma: no cover
-    import pyarrow as pa
+    import pyarrow as pa  # type: ignore[import-untyped]
 
 __all__ = ["sweep", "read_sweep", "expand_grid", "SweepResult", "SweepChangedError", "DEFAULT_PERTURBATION"]
 
@@ -164,7 +164,7 @@ _CONFIG_UNITS = {
     "roll_kp": "N*m/rad", "roll_kd": "N*m*s/rad", "yaw_kp": "N*m/rad", "yaw_kd": "N*m*s/rad", "speed_ki": "1/s", "lateral_kp": "1",
     "placement_gain": "1", "max_step": "m", "min_width": "m", "max_width": "m", "first_step_fraction": "1",
     "fall_height_fraction": "1", "fall_tilt": "rad", "first_swing": "0 left, 1 right", "touchdown_depth": "m", "touchdown_force": "N",
-    "thrust_tilt_gain": "rad/m", "thrust_tilt_max": "rad",
+    "thrust_tilt_gain": "rad/m", "thrust_tilt_max": "rad", "fall_flight_time": "s",
 }
 _OTHER_UNITS = {
     "run_id": "index in the expanded grid", "preset": "name", "pushes": "force N (inertial), point m (body frame from p_B), t0 s, duration s",
@@ -279,7 +279,7 @@ def _canon(key: str, v: Any) -> Any:
         if not isinstance(v, str):
             raise _core.InvalidInputError(f"{key}: expected a string, got {v!r}")
         if key == "preset":
-            _core.Params.preset(v)  # raises for an unknown preset
+            _core.Params.preset(v)  # type: ignore[arg-type]  # raises for an unknown preset
         return v
     if key == "terrain":
         return _terrain_spec(key, v)
@@ -587,8 +587,8 @@ def _run_chunk(payload: dict[str, Any], threads: int | None = 1) -> dict[str, An
 
 def _pa() -> Any:
     try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
+        import pyarrow as pa  # type: ignore[import-untyped]
+        import pyarrow.parquet as pq  # type: ignore[import-untyped]
     except ImportError as e:  # pragma: no cover
         raise ImportError("harpy_rs.sweep writes Parquet with pyarrow: pip install pyarrow") from e
     return pa, pq
@@ -1006,6 +1006,6 @@ class _NoBar:
 def _progress(total: int, initial: int, show: bool) -> Any:
     if not show:
         return _NoBar()
-    from tqdm.auto import tqdm
+    from tqdm.auto import tqdm  # type: ignore[import-untyped]
 
     return tqdm(total=total, initial=initial, unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
