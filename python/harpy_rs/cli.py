@@ -24,6 +24,9 @@ from ._io import atomic_write_text
 
 
 _PRESETS = ("harpy", "lab")
+# The controller's defaults are tuned for the harpy preset. The lab model stands taller (CoM
+# 0.59 m against 0.56 m) and loses lateral balance below z0 ≈ 0.6 m (docs/parameters.md).
+_PRESET_CONFIG = {"lab": {"z0": 0.6}}
 
 
 def _load_params(args: argparse.Namespace) -> _core.Params:
@@ -70,6 +73,11 @@ def cmd_walk(args: argparse.Namespace) -> int:
 
     params = _load_params(args)
     config = _load_config(args.config)
+    preset = args.params if args.params in _PRESETS else (None if args.params else args.preset)
+    for k, v in _PRESET_CONFIG.get(preset or "", {}).items():
+        if k not in config:
+            config[k] = v
+            print(f"note: preset {preset}: controller {k} = {v} (the defaults are tuned for the harpy preset; --config overrides)")
     pushes = [_push(s) for s in args.push]
     print(f"harpy-rs {_core.__version__}: walking {args.duration:g} s at {args.speed if args.speed is not None else config.get('speed', 0.3)} m/s, "
           f"thrust fraction {args.thrust_fraction if args.thrust_fraction is not None else config.get('thrust_fraction', 0.3)}, "
