@@ -137,7 +137,7 @@ def test_every_parameter_setting_and_metric_has_a_unit() -> None:
 def test_a_row_is_the_run_done_alone(reference: Path) -> None:
     res = hr.read_sweep(reference)
     rows = res.table.to_pylist()
-    for k in (0, 10):  # unperturbed start (seed 0 is still perturbed), and a push that topples it
+    for k in (0, 10):  # a plain walk, and one whose push (no thrust) topples it
         kw = res.walk_kwargs(k)
         w = hr.simulate_walk(**kw)
         s = w.summary()
