@@ -81,7 +81,9 @@ class ControllerConfig:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, float]:
-        return dataclasses.asdict(self)
+        # Flat numbers only: a comprehension, not dataclasses.asdict's recursive deep copy
+        # (which dominated simulate_batch's Python time per run).
+        return {name: getattr(self, name) for name in _CONFIG_FIELDS}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ControllerConfig:
@@ -89,6 +91,9 @@ class ControllerConfig:
         if unknown:
             raise _core.InvalidInputError(f"config: unknown field(s) {sorted(unknown)}")
         return cls(**d)
+
+
+_CONFIG_FIELDS = tuple(f.name for f in dataclasses.fields(ControllerConfig))
 
 
 #: Names of the Poincaré-section coordinates (DESIGN.md §7): the neutral x, y and yaw are
