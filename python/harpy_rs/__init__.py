@@ -41,7 +41,7 @@ from ._core import (
     time_to_fall,
 )
 
-from .walk import ControllerConfig, WalkResult, simulate_batch, simulate_walk
+from .walk import ControllerConfig, WalkController, WalkResult, simulate_batch, simulate_walk
 
 __version__: str = _core.__version__
 
@@ -71,6 +71,7 @@ __all__ = [
     "plots",
     "standing_state",
     "ControllerConfig",
+    "WalkController",
     "WalkResult",
     "simulate_walk",
     "simulate_batch",

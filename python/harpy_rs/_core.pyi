@@ -23,6 +23,7 @@ from typing import Any, ClassVar, Literal, final, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from typing_extensions import disjoint_base
 
 _F64 = NDArray[np.float64]
 _Method = Literal["rk4", "semi_implicit"]
@@ -41,6 +42,7 @@ __all__ = [
     "Push",
     "Trajectory",
     "Simulator",
+    "WalkController",
     "_panic_for_test",
     "standing_state",
     "simulate_walk_raw",
@@ -400,6 +402,37 @@ class Simulator:
         """An independent copy (for branching rollouts)."""
     def __copy__(self) -> Simulator: ...
     def __deepcopy__(self, _memo: Any) -> Simulator: ...
+
+@disjoint_base  # a native layout: subclassable (harpy_rs.WalkController), not mixable with other bases
+class WalkController:
+    """The walking controller of ``simulate_walk``, one tick per call (to drive another
+    simulator, or ours step by step). The public entry point is ``harpy_rs.WalkController``."""
+
+    def __new__(cls, params: Params, config: dict[str, float] | Any | None, x0: ArrayLike, terrain: Terrain | None = None) -> WalkController:
+        """``config``: a dict of ControllerConfig fields, a ``harpy_rs.ControllerConfig`` or None
+        (defaults); ``x0`` (30,) the robot's initial state (its joint angles are held until the
+        feet land)."""
+    def tick(self, x: ArrayLike, t: float, ground_forces: ArrayLike) -> tuple[_F64, _F64]:
+        """One control tick at time ``t`` s (non-decreasing) on the state ``x`` (30,), with the
+        ground forces applied over the last integrator step, (2, 3) or (6,) [f_FL, f_FR], N,
+        inertial (zeros before the first step). Returns (u_joint (6,), u_thrust (6,)), held until
+        the next tick, ``control_dt`` later; u_joint[4:6] are knee accelerations, rad/s²."""
+    def fallen(self, x: ArrayLike, t: float) -> str | None:
+        """Why the robot counts as fallen at (``x``, ``t``) — the test that ends
+        ``simulate_walk`` with status "fallen" — or None."""
+    @property
+    def phase(self) -> int:
+        """Gait phase after the last tick: 0 standing, 1 left stance, 2 right stance, 3 double
+        support (as ``WalkResult.phase``)."""
+    @property
+    def steps(self) -> int:
+        """Steps completed."""
+    @property
+    def t(self) -> float | None:
+        """Time of the last tick, s (None before the first)."""
+    @property
+    def config(self) -> dict[str, float]:
+        """The settings in use, field → value (``first_swing`` an int)."""
 
 # ---- reduced-order model and capture point (issue 3) ---------------------------------------
 #

@@ -23,7 +23,7 @@ from ._io import atomic_open
 
 _DEFAULTS: dict[str, float] = dict(_core.controller_defaults())
 
-__all__ = ["ControllerConfig", "WalkResult", "simulate_walk", "reduced_state", "REDUCED_STATE_NAMES"]
+__all__ = ["ControllerConfig", "WalkController", "WalkResult", "simulate_walk", "reduced_state", "REDUCED_STATE_NAMES"]
 
 
 def _d(name: str) -> Any:
@@ -321,6 +321,41 @@ def simulate_walk(
                 ]}
     return WalkResult(**{k: raw[k] for k in _ARRAYS}, summary_data=dict(raw["summary"]), status=raw["status"], message=raw["message"], t_end=raw["t_end"],
                       steps=raw["steps"], config=cfg, params=p.to_dict(), settings=settings)
+
+
+class WalkController(_core.WalkController):
+    """The controller of :func:`simulate_walk`, one tick per call, to drive another simulator
+    (MuJoCo through ``harpy_rs.export``) or ours step by step::
+
+        ctrl = hr.WalkController(p, cfg, x0)
+        g = np.zeros(6)
+        for k in range(n):
+            u_joint, u_thrust = ctrl.tick(x, k * cfg.control_dt, g)
+            ...  # hold the inputs for control_dt; x, g = the new state and the ground forces
+
+    Tick once per ``config.control_dt`` with the state (30,) at that time and the ground forces
+    applied over the last integrator step; the knee commands u_joint[4:6] are accelerations
+    (rad/s², our massless knee). Defaults as simulate_walk: the `harpy` preset, the default
+    config (`speed`, `thrust_fraction` override its fields) and, for x0, the standing pose
+    `drop_height` above the ground. ``fallen(x, t)`` is simulate_walk's fall test.
+    """
+
+    def __new__(
+        cls,
+        params: _core.Params | None = None,
+        config: ControllerConfig | Mapping[str, Any] | None = None,
+        x0: ArrayLike | None = None,
+        *,
+        speed: float | None = None,
+        thrust_fraction: float | None = None,
+        drop_height: float = 0.02,
+        terrain: _core.Terrain | None = None,
+    ) -> WalkController:
+        p = params if params is not None else _core.Params.default()
+        cfg = _config_dict(config, speed=speed, thrust_fraction=thrust_fraction)
+        if x0 is None:
+            x0 = _core.standing_state(p, clearance=drop_height, terrain=terrain)
+        return super().__new__(cls, p, cfg, x0, terrain)
 
 
 _RUN_KEYS = {"params", "config", "speed", "thrust_fraction", "pushes", "x0", "duration", "dt", "method", "settle", "drop_height", "terrain"}

@@ -3,6 +3,7 @@
 
 mod arrays;
 mod capture_point;
+mod controller;
 mod errors;
 mod model;
 mod params;
@@ -49,6 +50,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyPush>()?;
     m.add_class::<model::PyTrajectory>()?;
     m.add_class::<model::PySimulator>()?;
+    m.add_class::<controller::PyWalkController>()?;
     m.add_function(wrap_pyfunction!(_panic_for_test, m)?)?;
     m.add_function(wrap_pyfunction!(standing_state, m)?)?;
     m.add_function(wrap_pyfunction!(walk::simulate_walk_raw, m)?)?;
