@@ -20,7 +20,13 @@ Anchors:
    (hip PD + gravity feed-forward, pitch held by horizontal thrust — Harpy's point feet cannot
    stand passively): simulated seconds per wall second, and the accuracy of each against a
    fine-step reference of the same simulator.
-Walking and batch throughput need the walking controller (issues 4/5): TODO sections.
+4. Closed-loop walking at dt = 1 ms with the capture-point controller: ours ``simulate_walk`` (the
+   loop in Rust) and the same loop in Python (``Simulator`` + ``WalkController``, bit-identical to
+   it); MuJoCo (implicitfast, RK4) on the servo-knee MJCF driven by the same ``WalkController``
+   from Python. Simulated seconds per wall second, whether and how it walks, and the accuracy of
+   each against a fine-step run of the same simulator (mean speed, Poincaré section).
+5. Batch throughput on all cores: ours ``simulate_batch`` (closed-loop walking), open-loop
+   standing in ours (``HarpyModel.simulate`` on a thread pool) and in ``mujoco.rollout``.
 """
 
 from __future__ import annotations
@@ -64,10 +70,10 @@ class AgreementError(RuntimeError):
     """An anchor's agreement check failed: its timings would compare different physics."""
 
 
-def check(ok: bool, what: str) -> None:
-    if not ok:
+def check(ok: bool, what: str, enforce: bool = True) -> None:
+    if not ok and enforce:
         raise AgreementError(what)
-    print(f"  agreement ok: {what}")
+    print(f"  agreement {'ok' if ok else 'NOT MET (--quick: not enforced)'}: {what}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -425,6 +431,351 @@ def standing_anchor(p: hr.Params, paths: dict[str, Path], tmp: Path, dt: float, 
 
 
 # ---------------------------------------------------------------------------------------------
+# anchor 4: closed-loop walking
+
+
+# The servo knee of the exported MJCF (export defaults, spelled out: the knee feed-forward uses them).
+KNEE = {"lower_leg_mass": 0.01, "knee_armature": 0.01, "knee_kp": 2000.0}
+SETTLE = 5.0  # s: speeds are averaged after this (simulate_walk's default settle)
+
+
+def knee_servo(p: hr.Params) -> tuple[float, float, float]:
+    """(kp, kv, joint inertia) of the exported knee servo (critically damped, as the writer sets it)."""
+    inertia = KNEE["knee_armature"] + KNEE["lower_leg_mass"] * p.l4a**2
+    return KNEE["knee_kp"], 2.0 * math.sqrt(KNEE["knee_kp"] * inertia), inertia
+
+
+def write_walk_model(p: hr.Params, tmp: Path, integ: str, dt: float) -> Path:
+    path = tmp / f"walk_{integ}_{dt:g}.xml"
+    ex.write_mjcf(p, path, knee="servo", timestep=dt, integrator=integ, foot_radius=FOOT_RADIUS, **KNEE)
+    return path
+
+
+def mj_walk(p: hr.Params, cfg: hr.ControllerConfig, x0: np.ndarray, path: Path, horizon: float, record: bool = True, step: bool = True) -> dict[str, Any]:
+    """Our WalkController driving MuJoCo from a Python loop, one tick per control period.
+
+    State: qpos/qvel → our x (the same formulas as export.from_mujoco, inlined: the general
+    converter costs ≈ 80 µs per call), shifted down by the foot radius so that the controller
+    sees its point feet on z = 0. Ground input: MuJoCo's contact forces on the foot spheres,
+    world frame, from the last step. Hips: motors, ctrl = u_joint[:4]. Knees: the acceleration
+    command is integrated as our massless knee integrates it, and the position servo's target
+    is that reference plus the velocity and inertia feed-forward (MuJoCo's kv damps q̇, not
+    q̇ − q̇_ref). Thrust: force and moment about p_B (the body CoM) in xfrc_applied."""
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    h = float(model.opt.timestep)
+    n_sub = int(round(cfg.control_dt / h))
+    xm = x0.copy()
+    xm[11] += FOOT_RADIUS
+    data.qpos[:], data.qvel[:] = ex.to_mujoco(xm)
+    data.ctrl[4:6] = x0[16:18]
+    ctrl = hr.WalkController(p, cfg, x0)
+    tick, fallen = ctrl.tick, ctrl.fallen
+    qpos, qvel, dctrl, xfrc, con = data.qpos, data.qvel, data.ctrl, data.xfrc_applied, data.contact
+    body = model.body("body").id
+    feet = {model.geom("foot_l").id: 0, model.geom("foot_r").id: 1}
+    ltx, lty, ltz = (float(v) for v in p.lt)
+    kp, kv, inertia = knee_servo(p)
+    c_v, c_a = kv / kp, inertia / kp
+    kr, krd = x0[16:18].tolist(), [0.0, 0.0]
+    f6 = np.zeros(6)
+    g = np.zeros(6)
+    r_foot, dt_c = FOOT_RADIUS, cfg.control_dt
+    n = int(round(horizon / dt_c))
+    rec: dict[str, list[Any]] = {"x": [], "phase": [], "ground": [], "thrust": [], "raw": [], "knee_ref": []}
+    mj_step, contact_force, clock = mujoco.mj_step, mujoco.mj_contactForce, time.perf_counter
+    status, message, t_step, done = "ok", "", 0.0, 0
+    wall = clock()
+    for k in range(n):
+        q = qpos.tolist()
+        v = qvel.tolist()
+        w, a, b, c = q[3:7]
+        s = 1.0 / math.sqrt(w * w + a * a + b * b + c * c)
+        w, a, b, c = w * s, a * s, b * s, c * s
+        r = [1 - 2 * (b * b + c * c), 2 * (a * b - w * c), 2 * (a * c + w * b),
+             2 * (a * b + w * c), 1 - 2 * (a * a + c * c), 2 * (b * c - w * a),
+             2 * (a * c - w * b), 2 * (b * c + w * a), 1 - 2 * (a * a + b * b)]
+        x = np.array(r + [q[0], q[1], q[2] - r_foot, q[7], q[10], q[8], q[11], q[9], q[12],
+                          v[3], v[4], v[5], v[0], v[1], v[2], v[6], v[9], v[7], v[10], v[8], v[11]])
+        t = k * dt_c
+        if k:
+            why = fallen(x, t)
+            if why is not None:
+                status, message = "fallen", f"fell at t = {t:.3f} s: {why}"
+                break
+        uj, ut = tick(x, t, g)
+        done += 1
+        u, f = uj.tolist(), ut.tolist()
+        if record:
+            rec["x"].append(x)
+            rec["phase"].append(ctrl.phase)
+            rec["ground"].append(g)
+            rec["thrust"].append(ut)
+            rec["raw"].append((q, v))
+            rec["knee_ref"].append(tuple(kr))
+        # Σ (R lt_i) × f_i, lt of the right thruster mirrored (y → −y).
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+        mx = my = mz = 0.0
+        for sy, (fx, fy, fz) in ((lty, f[0:3]), (-lty, f[3:6])):
+            px = r00 * ltx + r01 * sy + r02 * ltz
+            py = r10 * ltx + r11 * sy + r12 * ltz
+            pz = r20 * ltx + r21 * sy + r22 * ltz
+            mx += py * fz - pz * fy
+            my += pz * fx - px * fz
+            mz += px * fy - py * fx
+        xfrc[body] = (f[0] + f[3], f[1] + f[4], f[2] + f[5], mx, my, mz)
+        for _ in range(n_sub):
+            krd[0] += u[4] * h
+            krd[1] += u[5] * h
+            kr[0] += krd[0] * h
+            kr[1] += krd[1] * h
+            dctrl[:] = (u[0], u[1], u[2], u[3], kr[0] + c_v * krd[0] + c_a * u[4], kr[1] + c_v * krd[1] + c_a * u[5])
+            if step:
+                t0 = clock()
+                mj_step(model, data)
+                t_step += clock() - t0
+        g = np.zeros(6)
+        for i in range(data.ncon):
+            g1, g2 = int(con.geom1[i]), int(con.geom2[i])
+            side, sign = (feet[g2], 1.0) if g2 in feet else (feet.get(g1), -1.0)
+            if side is None:
+                continue
+            contact_force(model, data, i, f6)
+            fr = con.frame[i]  # rows: normal (from geom1 to geom2), tangents
+            g[3 * side:3 * side + 3] += sign * (f6[0] * fr[0:3] + f6[1] * fr[3:6] + f6[2] * fr[6:9])
+    wall = clock() - wall
+    out: dict[str, Any] = {"wall": wall, "t_step": t_step, "ticks": done, "status": status, "message": message, "steps": ctrl.steps,
+                           "mass": float(sum(model.body_mass))}
+    out |= {k: np.array(vv) for k, vv in rec.items() if k != "raw"}
+    out["raw"] = rec["raw"]
+    return out
+
+
+def ours_walk_loop(p: hr.Params, cfg: hr.ControllerConfig, x0: np.ndarray, horizon: float, record: bool = True) -> dict[str, Any]:
+    """The same Python loop around our Simulator (1 ms, semi-implicit): simulate_walk's loop."""
+    sim = hr.Simulator(p, x0, cfg.control_dt)
+    ctrl = hr.WalkController(p, cfg, x0)
+    tick, fallen, sim_step, clock = ctrl.tick, ctrl.fallen, sim.step, time.perf_counter
+    x, g = x0, np.zeros(6)
+    xs: list[np.ndarray] = []
+    status, t_step, dt_c, done = "ok", 0.0, cfg.control_dt, 0
+    n = int(round(horizon / dt_c))
+    wall = clock()
+    for k in range(n):
+        t = k * dt_c
+        if k and fallen(x, t) is not None:
+            status = "fallen"
+            break
+        uj, ut = tick(x, t, g)
+        done += 1
+        if record:
+            xs.append(x)
+        t0 = clock()
+        x = sim_step(uj, ut)
+        t_step += clock() - t0
+        g = sim.ground_forces
+    wall = clock() - wall
+    return {"wall": wall, "t_step": t_step, "ticks": done, "status": status, "x": np.array(xs), "steps": ctrl.steps}
+
+
+def walk_metrics(m: hr.HarpyModel, x: np.ndarray, phase: np.ndarray, dt_c: float) -> dict[str, Any]:
+    """The tick-level Poincaré section — the reduced state at each tick where a left stance begins
+    (the controller has just seen the left touchdown) — and the mean speed over the whole strides
+    between the first section after SETTLE and the last (CoM x; whole strides, so the speed's
+    swing within a stride does not enter)."""
+    com, _ = m.com(x)
+    idx = np.flatnonzero((phase[1:] == 1) & (phase[:-1] != 1)) + 1
+    late = idx[idx * dt_c >= SETTLE]
+    speed = float((com[late[-1], 0] - com[late[0], 0]) / ((late[-1] - late[0]) * dt_c)) if len(late) > 1 else math.nan
+    z = m.reduced_state(x[idx]) if len(idx) else np.zeros((0, len(hr.walk.REDUCED_STATE_NAMES)))
+    period = float(np.mean(np.diff(late))) * dt_c if len(late) > 1 else math.nan
+    return {"speed": speed, "z": z, "period": period, "strides": max(len(late) - 1, 0)}
+
+
+def section_error(a: dict[str, Any], b: dict[str, Any]) -> tuple[float, str]:
+    """Max-norm difference of the last sections (SI units), and the coordinate where it is largest."""
+    if not (len(a["z"]) and len(b["z"])):
+        return math.nan, "-"
+    d = np.abs(a["z"][-1] - b["z"][-1])
+    return float(d.max()), hr.walk.REDUCED_STATE_NAMES[int(d.argmax())]
+
+
+def walk_anchor(p: hr.Params, tmp: Path, rounds: int, quick: bool) -> dict[str, Any]:
+    print("anchor 4: closed-loop walking")
+    cfg = hr.ControllerConfig()
+    m = hr.HarpyModel(p)
+    x0 = hr.standing_state(p, clearance=0.02)  # simulate_walk's default drop
+    horizon = 8.0 if quick else 20.0
+    dt_ref = 1e-4 if quick else 5e-5
+    dt_c = cfg.control_dt
+
+    # Ours: the Python loop is simulate_walk's loop, bit for bit.
+    ours = hr.simulate_walk(horizon, params=p, config=cfg, x0=x0)
+    loop = ours_walk_loop(p, cfg, x0, horizon)
+    check(loop["x"].shape == ours.x.shape and np.array_equal(loop["x"], ours.x),
+          f"Simulator + WalkController in a Python loop == simulate_walk, bit for bit over {horizon:g} s ({len(ours.t)} ticks)")
+    refs = {h: hr.simulate_walk(horizon, params=p, config=cfg, x0=x0, dt=h) for h in (dt_ref, 2 * dt_ref)}  # records every tick
+    met = {"ours": walk_metrics(m, ours.x, ours.phase, dt_c)}
+    met |= {f"ours_ref{k}": walk_metrics(m, refs[h].x, refs[h].phase, dt_c) for k, h in ((1, dt_ref), (2, 2 * dt_ref))}
+    status = {"ours": (ours.status, ours.steps)}
+
+    # MuJoCo on the exported model (servo knee), at 1 ms and the fine references (RK4).
+    x0_mj = x0.copy()
+    x0_mj[11] += FOOT_RADIUS
+    mjm = mujoco.MjModel.from_xml_path(str(write_walk_model(p, tmp, "implicitfast", 1e-3)))
+    mjd = mujoco.MjData(mjm)
+    mjd.qpos[:], mjd.qvel[:] = ex.to_mujoco(x0_mj)
+    mujoco.mj_kinematics(mjm, mjd)
+    pts = m.points(x0)
+    dev0 = max(float(np.max(np.abs(mjd.site_xpos[mjm.site(f"foot_{s}").id] - [0.0, 0.0, FOOT_RADIUS] - pts[f"foot_{s}"]))) for s in ("l", "r"))
+    check(dev0 < 1e-12, f"MuJoCo's foot sites (servo knee) at the start = our feet + foot radius: max |dp| {dev0:.1e} m")
+    mj_runs = {}
+    for integ in ("implicitfast", "RK4"):
+        mj_runs[integ] = mj_walk(p, cfg, x0, write_walk_model(p, tmp, integ, 1e-3), horizon)
+    for k, h in ((1, dt_ref), (2, 2 * dt_ref)):
+        mj_runs[f"ref{k}"] = mj_walk(p, cfg, x0, write_walk_model(p, tmp, "RK4", h), horizon)
+    conv = 0.0
+    for integ in ("implicitfast", "RK4"):
+        r = mj_runs[integ]
+        xe = np.array([ex.from_mujoco(q, v) for q, v in r["raw"]])
+        xe[:, 11] -= FOOT_RADIUS
+        conv = max(conv, float(np.max(np.abs(xe - r["x"]))))
+    check(conv < 1e-12, f"the loop's inlined state conversion == export.from_mujoco: max |dx| {conv:.1e}")
+    for k, r in mj_runs.items():
+        status[f"mj_{k}"] = (r["status"], r["steps"])
+        met[f"mj_{k}"] = walk_metrics(m, r["x"], r["phase"], dt_c)
+    # Ground forces as the controller saw them: over the second half of each run that kept
+    # walking, the mean vertical ground force + thrust balances the weight (vertical momentum
+    # is periodic); MuJoCo's model weighs its 20 g lower legs too.
+    for name, fz, tz, mass in [("ours", ours.u_ground[:, [2, 5]].sum(1), ours.u_thrust[:, [2, 5]].sum(1), p.total_mass)] + [
+            (f"MuJoCo {k}", r["ground"][:, [2, 5]].sum(1), r["thrust"][:, [2, 5]].sum(1), r["mass"]) for k, r in mj_runs.items() if r["status"] == "ok"]:
+        half = len(fz) // 2
+        bal = float((fz[half:].mean() + tz[half:].mean()) / (mass * p.g)) - 1.0
+        check(abs(bal) < 0.01, f"{name}: mean (ground + thrust) z-force / weight − 1 = {bal:+.1e} over the second half, |.| < 1 %")
+    knee_lag = {k: float(np.max(np.abs(r["x"][:, 16:18] - r["knee_ref"]))) for k, r in mj_runs.items() if len(r["x"])}
+
+    acc: dict[str, tuple[float, float, str]] = {}
+    for k, ref in (("ours", "ours_ref1"), ("ours_ref2", "ours_ref1"), ("mj_implicitfast", "mj_ref1"), ("mj_RK4", "mj_ref1"), ("mj_ref2", "mj_ref1")):
+        sec, coord = section_error(met[k], met[ref])
+        acc[k] = (met[k]["speed"] / met[ref]["speed"] - 1.0, sec, coord)
+    # The fine references' own errors (against runs at twice their step): the section's 10x below
+    # the 1 ms runs'; the speed's below 1e-3 (the controller's speed integrator regulates the mean
+    # speed, so every run is within a few 1e-4 of the command and of each other; the walking
+    # issue's bound is 1 %).
+    pairs = [("ours_ref2", "ours", "ours")] + [("mj_ref2", f"mj_{k}", f"MuJoCo {k}") for k in ("implicitfast", "RK4")
+                                                if mj_runs[k]["status"] == mj_runs["ref1"]["status"] == mj_runs["ref2"]["status"] == "ok"]
+    for ref, run, name in pairs:
+        # --quick stops before the gait has converged (≈ 11 s): reported, not enforced.
+        check(abs(acc[ref][0]) < 1e-3 and acc[ref][1] < 0.1 * acc[run][1],
+              f"{name}: the fine reference's own errors (speed {acc[ref][0]:.1e}, section {acc[ref][1]:.1e}) are below 1e-3 "
+              f"and 10x below the 1 ms run's section error ({acc[run][1]:.1e})", enforce=not quick)
+
+    t = Timings()
+    n = int(round(horizon / dt_c))
+    paths = {integ: write_walk_model(p, tmp, integ, 1e-3) for integ in ("implicitfast", "RK4")}
+    for _ in range(rounds):
+        t.add("ours", best_per_call(lambda: hr.simulate_walk(horizon, params=p, config=cfg, x0=x0), 1, 3) / n)
+        # Best of 3 loops; the step's share is timed inside the loop.
+        runs: dict[str, Callable[[], dict[str, Any]]] = {"ours_loop": lambda: ours_walk_loop(p, cfg, x0, horizon, record=False)}
+        runs |= {f"mj_{integ}": (lambda path=path: mj_walk(p, cfg, x0, path, horizon, record=False)) for integ, path in paths.items()}
+        for key, fn in runs.items():
+            best = min((fn() for _ in range(3)), key=lambda r: r["wall"] / r["ticks"])
+            t.add(key, best["wall"] / best["ticks"])
+            t.add(f"{key}_step", best["t_step"] / best["ticks"])
+    return {"t": t, "met": met, "acc": acc, "status": status, "horizon": horizon, "dt_ref": dt_ref, "knee_lag": knee_lag,
+            "messages": {k: r["message"] for k, r in mj_runs.items()}, "speed_cmd": cfg.speed,
+            "ours_summary_speed": ours.summary()["mean_speed"]}
+
+
+# ---------------------------------------------------------------------------------------------
+# anchor 5: batch throughput on all cores
+
+
+def batch_anchor(p: hr.Params, tmp: Path, dz: float, rounds: int, quick: bool) -> dict[str, Any]:
+    """Rollouts·simulated seconds per wall second. Ours: simulate_batch (closed-loop walking, rayon)
+    and open-loop standing (HarpyModel.simulate on a thread pool, GIL released); MuJoCo:
+    mujoco.rollout (open-loop standing, its thread pool), one MjData per thread."""
+    print("anchor 5: batch throughput")
+    from concurrent.futures import ThreadPoolExecutor
+
+    from mujoco import rollout
+
+    cores = os.cpu_count() or 1
+    n_roll = 16 if quick else 64
+    d_walk, d_stand, dt = (2.0 if quick else 5.0), 0.5, 1e-3
+    m = hr.HarpyModel(p)
+    # Standing: each simulator from its own static sink (ours m g/2k_gp; MuJoCo's, from anchor 3),
+    # constant hip torques of the static equilibrium, knees held, no thrust.
+    sink = p.total_mass * p.g / (2.0 * p.k_gp)
+    xs = hr.standing_state(p, clearance=-sink)
+    st = standing_setup(p)
+    u_stand = np.r_[st["tau_ff"], 0.0, 0.0]
+    mj_sink = sink + dz
+    xm = hr.standing_state(p, clearance=0.0)
+    xm[11] += FOOT_RADIUS - mj_sink
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    mj = {}
+    for integ in ("implicitfast", "RK4"):
+        path = tmp / f"batch_{integ}.xml"
+        ex.write_mjcf(p, path, knee="fixed", timestep=dt, integrator=integ, foot_radius=FOOT_RADIUS)
+        model = mujoco.MjModel.from_xml_path(str(path))
+        datas = [mujoco.MjData(model) for _ in range(cores)]
+        datas[0].qpos[:], datas[0].qvel[:] = ex.to_mujoco(xm, knee=False)
+        s0 = np.zeros(mujoco.mj_stateSize(model, spec))
+        mujoco.mj_getState(model, datas[0], s0, spec)
+        mj[integ] = (model, datas, np.tile(s0, (n_roll, 1)), np.tile(st["tau_ff"], (n_roll, 1, 1)))
+    n_stand = int(round(d_stand / dt))
+
+    def ours_stand(_: int) -> Any:
+        return m.simulate(xs, d_stand, dt, u_joint=u_stand, method="semi_implicit")
+
+    pools = {th: ThreadPoolExecutor(th) for th in {cores, 1}}
+
+    def ours_stand_batch(threads: int) -> list[Any]:
+        return list(pools[threads].map(ours_stand, range(n_roll)))
+
+    def mj_batch(integ: str, threads: int) -> np.ndarray:
+        # MuJoCo's fastest use: a persistent thread pool (≈ 20 % faster than one per call here).
+        model, datas, init, ctrl = mj[integ]
+        return rollout.rollout(model, datas[:threads], init, ctrl, nstep=n_stand, persistent_pool=threads > 1)[0]
+
+    walk_runs = [{"speed": float(v)} for v in np.linspace(0.1, 0.4, n_roll)]
+
+    def ours_walk_batch(threads: int) -> list[hr.WalkResult]:
+        return hr.simulate_batch(walk_runs, duration=d_walk, threads=threads)
+
+    # Agreement: every standing rollout still stands at the end (|Δp_B| < 5 mm: open loop, the
+    # pitch of two point feet side by side is unstable), every walk walks.
+    ours_s = ours_stand_batch(cores)
+    drift_ours = max(float(np.linalg.norm(tr.x[-1, 9:12] - xs[9:12])) for tr in ours_s)
+    check(all(tr.status == "ok" for tr in ours_s) and drift_ours < 0.005, f"ours: {n_roll} open-loop standing rollouts of {d_stand} s stand, max |dp_B| {drift_ours * 1e3:.2f} mm < 5 mm")
+    for integ in mj:
+        states = mj_batch(integ, cores)
+        s0 = mj[integ][2][0]
+        drift = float(np.max(np.linalg.norm(states[:, -1, 1:4] - s0[1:4], axis=1)))
+        check(drift < 0.005, f"MuJoCo {integ}: {n_roll} rollouts of {d_stand} s stand, max |dp_B| {drift * 1e3:.2f} mm < 5 mm")
+    walks = ours_walk_batch(cores)
+    check(all(r.status == "ok" for r in walks), f"ours: {n_roll} walks of {d_walk} s at 0.1–0.4 m/s, none fell")
+    alone = hr.simulate_walk(d_walk, speed=walk_runs[-1]["speed"])
+    check(np.array_equal(walks[-1].summary_data["mean_speed"], alone.summary_data["mean_speed"]) and walks[-1].steps == alone.steps,
+          "a batch run == the same run alone (bit for bit, summary)")
+
+    t = Timings()
+    try:
+        for _ in range(rounds):
+            for threads in sorted({cores, 1}, reverse=True):
+                t.add(f"ours_walk_{threads}", best_per_call(lambda: ours_walk_batch(threads), 1, 3))
+                t.add(f"ours_stand_{threads}", best_per_call(lambda: ours_stand_batch(threads), 1, 3))
+                for integ in mj:
+                    t.add(f"mj_{integ}_{threads}", best_per_call(lambda integ=integ: mj_batch(integ, threads), 1, 3))
+    finally:
+        rollout.shutdown_persistent_pool()
+        for pool in pools.values():
+            pool.shutdown()
+    return {"t": t, "cores": cores, "n": n_roll, "d_walk": d_walk, "d_stand": d_stand, "mj_sink": mj_sink, "sink": sink}
+
+
+# ---------------------------------------------------------------------------------------------
 # report
 
 
@@ -432,7 +783,127 @@ def us(v: float) -> str:
     return f"{v * 1e6:.2f}"
 
 
-def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], dt: float, rounds: int, elapsed: float, load: tuple[float, float]) -> str:
+def render_walk(wk: dict[str, Any]) -> list[str]:
+    tw, met, acc, stat = wk["t"], wk["met"], wk["acc"], wk["status"]
+    h, ref_us = wk["horizon"], wk["dt_ref"] * 1e6
+    base = tw.med("mj_implicitfast")
+
+    def outcome(key: str) -> str:
+        st, steps = stat[key]
+        return f"{steps} steps" if st == "ok" else f"{st} ({steps} steps)"
+
+    walked = {k: stat[f"mj_{k}"][0] == "ok" for k in ("implicitfast", "RK4")}
+    verdict = []
+    for k, ok in walked.items():
+        if ok:
+            verdict.append(f"with {k} it walks the whole {h:g} s ({stat[f'mj_{k}'][1]} steps) at {met[f'mj_{k}']['speed']:.4f} m/s")
+        else:
+            verdict.append(f"with {k} it does not: {wk['messages'][k]}")
+    lag = max(v for k, v in wk["knee_lag"].items() if k in ("implicitfast", "RK4"))
+    rows = [
+        ("ours", "ours", "ours, `simulate_walk` (the loop in Rust)", None),
+        ("ours_loop", "ours", "ours, `Simulator` + `WalkController` in a Python loop", "ours_loop_step"),
+        ("mj_implicitfast", "mj_implicitfast", "MuJoCo implicitfast + `WalkController` in a Python loop", "mj_implicitfast_step"),
+        ("mj_RK4", "mj_RK4", "MuJoCo RK4 + `WalkController` in a Python loop", "mj_RK4_step"),
+    ]
+    lines = [
+        "### Closed-loop walking (dt = 1 ms, the capture-point controller in the loop)",
+        "",
+        f"`simulate_walk`'s scenario for {h:g} s: the default controller (0.3 m/s, thrust 0.3 of the weight) from the "
+        "standing pose dropped 2 cm, controller at 1 kHz. Ours: `simulate_walk` (semi-implicit contact; the loop in "
+        "Rust: the rate a user gets) and the same loop written in Python around `Simulator` with `hr.WalkController` "
+        "(the controller one tick per call; checked bit-identical to `simulate_walk` over the whole run). MuJoCo: the "
+        "exported MJCF with the servo knee (`knee=\"servo\"`: 10 g at each foot, 0.01 kg·m² armature, position servo "
+        "2000 N·m/rad, critically damped) driven by the same `hr.WalkController` once per step: our state from "
+        "qpos/qvel (`export.from_mujoco`'s formulas inlined — checked equal — since the general converter costs "
+        "≈ 80 µs a call), feet shifted down by the foot radius; ground input = MuJoCo's contact forces on the foot "
+        "spheres in the world frame; hip torques to the motors; the knee's acceleration command integrated as our "
+        "massless knee integrates it and given to the servo as its target, plus velocity and inertia feed-forward "
+        f"(MuJoCo's kv damps q̇, not q̇ − q̇_ref) — the knees then follow within {lag * 1e3:.1f} mrad (the servo's "
+        "deflection under the stance load); thrust as force and moment about p_B in `xfrc_applied`.",
+        "",
+        f"**Does MuJoCo walk with our controller?** On the exported model, {'; '.join(verdict)}; ours walks at "
+        f"{met['ours']['speed']:.4f} m/s ({stat['ours'][1]} steps). Strides after {SETTLE:g} s: ours "
+        f"{met['ours']['period'] * 1e3:.0f} ms, MuJoCo implicitfast {met['mj_implicitfast']['period'] * 1e3:.0f} ms, "
+        f"RK4 {met['mj_RK4']['period'] * 1e3:.0f} ms (each a whole number of 1 ms ticks).",
+        "",
+        "| implementation | µs per tick | of which the step call | simulated s per wall s | speed × MuJoCo implicitfast | "
+        f"outcome in {h:g} s | mean speed, m/s | speed error vs own reference | section error vs own reference |",
+        "|---|---:|---:|---:|---:|---|---:|---:|---:|",
+    ]
+    for key, mkey, label, step_key in rows:
+        v = tw.med(key)
+        step = us(tw.med(step_key)) if step_key else "—"
+        e_speed, e_sec, coord = acc[mkey]
+        lines.append(f"| {label} | {us(v)} | {step} | {1e-3 / v:.0f} | {base / v:.2f} | {outcome(mkey)} | {met[mkey]['speed']:.4f} | "
+                     f"{e_speed:+.1e} | {e_sec:.1e} ({coord}) |")
+    r_o, r_m = acc["ours_ref2"], acc["mj_ref2"]
+    e_o = acc["ours"]
+    spread = max(abs(v["speed"] / wk["speed_cmd"] - 1.0) for v in met.values() if math.isfinite(v["speed"]))
+    goal_rate = 1e-3 / tw.med("ours")
+    lines += [
+        "",
+        f"Accuracy against a fine-step run of the same simulator with the same controller (ours semi-implicit, "
+        f"MuJoCo RK4, both at dt = {ref_us:g} µs): the mean speed over the whole strides after {SETTLE:g} s (relative "
+        "error), and the Poincaré section at left touchdown as the controller sees it — the reduced state (21 "
+        "coordinates: CoM height and velocity, roll, pitch, ω_B, joint angles and rates; SI units) at the tick where "
+        "the left stance begins — max-norm difference of the last section (the largest coordinate named). The "
+        f"references' own errors, from runs at twice their step: ours speed {r_o[0]:+.1e}, section {r_o[1]:.1e}; "
+        f"MuJoCo speed {r_m[0]:+.1e}, section {r_m[1]:.1e}. The controller's speed integrator holds every run's mean "
+        f"speed within {spread * 100:.2g} % of the command; the largest section differences are in "
+        f"{', '.join(sorted({acc[k][2] for k in ('ours', 'mj_implicitfast', 'mj_RK4')}))} (joint rates at touchdown move "
+        "fast, and a stride one tick longer or shorter shows there). For ours the interpolated section of "
+        "`WalkResult.poincare()` is the finer measure; this one is computed the same way for both simulators.",
+        "",
+        f"Against the walking issue's goals (≥ 1000× real time; at 10× smaller steps the mean speed within 1 % and "
+        f"the section within 1e-3): ours runs at {goal_rate:.0f}× real time, speed error {abs(e_o[0]) * 100:.2g} %, "
+        f"section error {e_o[1]:.1e} — {'speed met' if abs(e_o[0]) < 0.01 else 'speed missed'}, "
+        f"{'section met' if e_o[1] < 1e-3 else 'section missed'}, {'rate met' if goal_rate >= 1000 else 'rate missed'}. "
+        f"`simulate_walk` is {tw.med('mj_implicitfast') / tw.med('ours'):.1f}× the MuJoCo implicitfast loop and "
+        f"{tw.med('ours_loop') / tw.med('ours'):.1f}× ours in Python; MuJoCo's step alone (implicitfast, servo knee, "
+        f"feet in contact) is {us(tw.med('mj_implicitfast_step'))} µs, the rest of its tick is the Python glue "
+        "(conversion, controller call, contact forces).",
+        "",
+    ]
+    return lines
+
+
+def render_batch(bt: dict[str, Any]) -> list[str]:
+    tb, cores, n = bt["t"], bt["cores"], bt["n"]
+    dw, ds = bt["d_walk"], bt["d_stand"]
+    threads = sorted({cores, 1}, reverse=True)
+    rows = [("ours_walk", dw, "ours `hr.simulate_batch`, closed-loop walking"), ("ours_stand", ds, 'ours `HarpyModel.simulate` ("semi_implicit") on a thread pool, open-loop standing'),
+            ("mj_implicitfast", ds, "`mujoco.rollout` implicitfast, open-loop standing"), ("mj_RK4", ds, "`mujoco.rollout` RK4, open-loop standing")]
+    lines = [
+        f"### Batch throughput on all cores ({cores} here)",
+        "",
+        f"{n} rollouts per batch, on {cores} threads and on 1. Closed-loop walking: ours `hr.simulate_batch` (rayon, the GIL "
+        f"released, summaries only), {n} walks of {dw:g} s from the drop at speeds 0.1–0.4 m/s (checked: none falls; a batch "
+        "run equals the same run alone). MuJoCo has no closed-loop batch: `mujoco.rollout` takes open-loop controls, and a "
+        "controller called from Python each step holds the GIL (at best one Python loop as in the walking table per "
+        f"process). Open-loop standing: {n} rollouts of {ds:g} s from each simulator's static standing sink (ours "
+        f"m g/2k_gp = {bt['sink'] * 1e3:.2f} mm, MuJoCo {bt['mj_sink'] * 1e3:.2f} mm from the standing anchor), the hip "
+        "torques of the static equilibrium held constant, knees held (fixed-knee MJCF), no thrust; ours "
+        f"`HarpyModel.simulate` on a `ThreadPoolExecutor` of {cores} (the call releases the GIL), MuJoCo `mujoco.rollout` "
+        "with one `MjData` per thread and its persistent thread pool; both return every step's state. Open loop, the pitch of two point feet side by "
+        f"side is unstable, so the rollouts are short: all still stand at {ds:g} s (checked: |Δp_B| < 5 mm).",
+        "",
+        "| batch | rollouts × simulated s | threads | wall ms | rollouts·sim-s per wall s | × 1 thread | × `mujoco.rollout` implicitfast |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for key, d, label in rows:
+        for th in threads:
+            w = tb.med(f"{key}_{th}")
+            rate = n * d / w
+            mj_rate = n * ds / tb.med(f"mj_implicitfast_{th}")
+            vs_mj = "—" if key == "ours_walk" else f"{rate / mj_rate:.2f}"  # walking is not compared with standing
+            lines.append(f"| {label} | {n} × {d:g} | {th} | {w * 1e3:.1f} | {rate:.0f} | {tb.med(f'{key}_1') / w:.2f} | {vs_mj} |")
+    lines.append("")
+    return lines
+
+
+def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], wk: dict[str, Any], bt: dict[str, Any], dt: float, rounds: int, elapsed: float,
+           load: tuple[float, float]) -> str:
     tf, ts, tt = fd["t"], stp["t"], std["t"]
     aba = tf.med("pin_aba")
     lines = [
@@ -507,18 +978,9 @@ def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], dt: flo
         f"{us(tt.med('ctrl_mj'))} µs in MuJoCo's (included above; measured by running the loop without "
         "the step call).",
         "",
-        "### TODO (issue 4/5): closed-loop walking",
-        "",
-        "Simulated seconds per wall second walking with the capture-point controller, ours vs MuJoCo at "
-        "1 ms (implicitfast and RK4) on the exported model (servo knee), with the accuracy each achieves "
-        "against a fine-step reference. Needs the walking controller.",
-        "",
-        "### TODO (issue 4/5): batch throughput on all cores",
-        "",
-        "Ours (batch API) vs `mujoco.rollout` with 2 threads, closed-loop walking and open-loop standing. "
-        "Needs the walking controller and the batch API.",
-        "",
     ]
+    lines += render_walk(wk)
+    lines += render_batch(bt)
     return "\n".join(lines)
 
 
@@ -569,10 +1031,12 @@ def main(argv: list[str] | None = None) -> int:
             fd = fd_anchor(p, paths, rounds, args.quick)
             stp = step_anchor(p, paths, x_flight, dt, rounds, args.quick)
             std = standing_anchor(p, paths, tmp, dt, rounds, args.quick)
+            wk = walk_anchor(p, tmp, rounds, args.quick)
+            bt = batch_anchor(p, tmp, std["dz"], rounds, args.quick)
     except AgreementError as e:
         print(f"AGREEMENT CHECK FAILED: {e}", file=sys.stderr)
         return 1
-    section = render(fd, stp, std, dt, rounds, time.perf_counter() - start, (load0, os.getloadavg()[0]))
+    section = render(fd, stp, std, wk, bt, dt, rounds, time.perf_counter() - start, (load0, os.getloadavg()[0]))
     print()
     print(section)
     if not (args.quick or args.no_write):
