@@ -33,9 +33,11 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import functools
 import math
 import os
 import platform
+import shlex
 import statistics
 import sys
 import tempfile
@@ -435,7 +437,7 @@ def standing_anchor(p: hr.Params, paths: dict[str, Path], tmp: Path, dt: float, 
 
 
 # The servo knee of the exported MJCF (export defaults, spelled out: the knee feed-forward uses them).
-KNEE = {"lower_leg_mass": 0.01, "knee_armature": 0.01, "knee_kp": 2000.0}
+KNEE: dict[str, Any] = {"lower_leg_mass": 0.01, "knee_armature": 0.01, "knee_kp": 2000.0}
 SETTLE = 5.0  # s: speeds are averaged after this (simulate_walk's default settle)
 
 
@@ -616,7 +618,7 @@ def walk_anchor(p: hr.Params, tmp: Path, rounds: int, quick: bool) -> dict[str, 
           f"Simulator + WalkController in a Python loop == simulate_walk, bit for bit over {horizon:g} s ({len(ours.t)} ticks)")
     refs = {h: hr.simulate_walk(horizon, params=p, config=cfg, x0=x0, dt=h) for h in (dt_ref, 2 * dt_ref)}  # records every tick
     met = {"ours": walk_metrics(m, ours.x, ours.phase, dt_c)}
-    met |= {f"ours_ref{k}": walk_metrics(m, refs[h].x, refs[h].phase, dt_c) for k, h in ((1, dt_ref), (2, 2 * dt_ref))}
+    met |= {f"ours_ref{i}": walk_metrics(m, refs[h].x, refs[h].phase, dt_c) for i, h in ((1, dt_ref), (2, 2 * dt_ref))}
     status = {"ours": (ours.status, ours.steps)}
 
     # MuJoCo on the exported model (servo knee), at 1 ms and the fine references (RK4).
@@ -632,8 +634,8 @@ def walk_anchor(p: hr.Params, tmp: Path, rounds: int, quick: bool) -> dict[str, 
     mj_runs = {}
     for integ in ("implicitfast", "RK4"):
         mj_runs[integ] = mj_walk(p, cfg, x0, write_walk_model(p, tmp, integ, 1e-3), horizon)
-    for k, h in ((1, dt_ref), (2, 2 * dt_ref)):
-        mj_runs[f"ref{k}"] = mj_walk(p, cfg, x0, write_walk_model(p, tmp, "RK4", h), horizon)
+    for i, h in ((1, dt_ref), (2, 2 * dt_ref)):
+        mj_runs[f"ref{i}"] = mj_walk(p, cfg, x0, write_walk_model(p, tmp, "RK4", h), horizon)
     conv = 0.0
     for integ in ("implicitfast", "RK4"):
         r = mj_runs[integ]
@@ -641,9 +643,9 @@ def walk_anchor(p: hr.Params, tmp: Path, rounds: int, quick: bool) -> dict[str, 
         xe[:, 11] -= FOOT_RADIUS
         conv = max(conv, float(np.max(np.abs(xe - r["x"]))))
     check(conv < 1e-12, f"the loop's inlined state conversion == export.from_mujoco: max |dx| {conv:.1e}")
-    for k, r in mj_runs.items():
-        status[f"mj_{k}"] = (r["status"], r["steps"])
-        met[f"mj_{k}"] = walk_metrics(m, r["x"], r["phase"], dt_c)
+    for name, r in mj_runs.items():
+        status[f"mj_{name}"] = (r["status"], r["steps"])
+        met[f"mj_{name}"] = walk_metrics(m, r["x"], r["phase"], dt_c)
     # Ground forces as the controller saw them: over the second half of each run that kept
     # walking, the mean vertical ground force + thrust balances the weight (vertical momentum
     # is periodic); MuJoCo's model weighs its 20 g lower legs too.
@@ -677,14 +679,14 @@ def walk_anchor(p: hr.Params, tmp: Path, rounds: int, quick: bool) -> dict[str, 
         t.add("ours", best_per_call(lambda: hr.simulate_walk(horizon, params=p, config=cfg, x0=x0), 1, 3) / n)
         # Best of 3 loops; the step's share is timed inside the loop.
         runs: dict[str, Callable[[], dict[str, Any]]] = {"ours_loop": lambda: ours_walk_loop(p, cfg, x0, horizon, record=False)}
-        runs |= {f"mj_{integ}": (lambda path=path: mj_walk(p, cfg, x0, path, horizon, record=False)) for integ, path in paths.items()}
+        runs |= {f"mj_{integ}": functools.partial(mj_walk, p, cfg, x0, path, horizon, record=False) for integ, path in paths.items()}
         for key, fn in runs.items():
             best = min((fn() for _ in range(3)), key=lambda r: r["wall"] / r["ticks"])
             t.add(key, best["wall"] / best["ticks"])
             t.add(f"{key}_step", best["t_step"] / best["ticks"])
     return {"t": t, "met": met, "acc": acc, "status": status, "horizon": horizon, "dt_ref": dt_ref, "knee_lag": knee_lag,
             "messages": {k: r["message"] for k, r in mj_runs.items()}, "speed_cmd": cfg.speed,
-            "ours_summary_speed": ours.summary()["mean_speed"]}
+            "late_peak_knee": ours.summary()["late_peak_knee_torque"]}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -767,7 +769,7 @@ def batch_anchor(p: hr.Params, tmp: Path, dz: float, rounds: int, quick: bool) -
                 t.add(f"ours_walk_{threads}", best_per_call(lambda: ours_walk_batch(threads), 1, 3))
                 t.add(f"ours_stand_{threads}", best_per_call(lambda: ours_stand_batch(threads), 1, 3))
                 for integ in mj:
-                    t.add(f"mj_{integ}_{threads}", best_per_call(lambda integ=integ: mj_batch(integ, threads), 1, 3))
+                    t.add(f"mj_{integ}_{threads}", best_per_call(functools.partial(mj_batch, integ, threads), 1, 3))
     finally:
         rollout.shutdown_persistent_pool()
         for pool in pools.values():
@@ -813,14 +815,16 @@ def render_walk(wk: dict[str, Any]) -> list[str]:
         "standing pose dropped 2 cm, controller at 1 kHz. Ours: `simulate_walk` (semi-implicit contact; the loop in "
         "Rust: the rate a user gets) and the same loop written in Python around `Simulator` with `hr.WalkController` "
         "(the controller one tick per call; checked bit-identical to `simulate_walk` over the whole run). MuJoCo: the "
-        "exported MJCF with the servo knee (`knee=\"servo\"`: 10 g at each foot, 0.01 kg·m² armature, position servo "
-        "2000 N·m/rad, critically damped) driven by the same `hr.WalkController` once per step: our state from "
+        f"exported MJCF with the servo knee (`knee=\"servo\"`: {KNEE['lower_leg_mass'] * 1e3:g} g at each foot, "
+        f"{KNEE['knee_armature']:g} kg·m² armature, position servo {KNEE['knee_kp']:g} N·m/rad, critically damped) driven "
+        "by the same `hr.WalkController` once per step: our state from "
         "qpos/qvel (`export.from_mujoco`'s formulas inlined — checked equal — since the general converter costs "
         "≈ 80 µs a call), feet shifted down by the foot radius; ground input = MuJoCo's contact forces on the foot "
         "spheres in the world frame; hip torques to the motors; the knee's acceleration command integrated as our "
         "massless knee integrates it and given to the servo as its target, plus velocity and inertia feed-forward "
-        f"(MuJoCo's kv damps q̇, not q̇ − q̇_ref) — the knees then follow within {lag * 1e3:.1f} mrad (the servo's "
-        "deflection under the stance load); thrust as force and moment about p_B in `xfrc_applied`.",
+        f"(MuJoCo's kv damps q̇, not q̇ − q̇_ref) — the knees then follow within {lag * 1e3:.1f} mrad, i.e. "
+        f"{lag * KNEE['knee_kp']:.0f} N·m on the servo: its deflection under the stance load (our stance knee torque peaks "
+        f"at {wk['late_peak_knee']:.0f} N·m after {SETTLE:g} s); thrust as force and moment about p_B in `xfrc_applied`.",
         "",
         f"**Does MuJoCo walk with our controller?** On the exported model, {'; '.join(verdict)}; ours walks at "
         f"{met['ours']['speed']:.4f} m/s ({stat['ours'][1]} steps). Strides after {SETTLE:g} s: ours "
@@ -840,6 +844,11 @@ def render_walk(wk: dict[str, Any]) -> list[str]:
     r_o, r_m = acc["ours_ref2"], acc["mj_ref2"]
     e_o = acc["ours"]
     spread = max(abs(v["speed"] / wk["speed_cmd"] - 1.0) for v in met.values() if math.isfinite(v["speed"]))
+    # A 1 ms run's speed error is resolved only where it is well above its reference's own error.
+    unresolved = [name for key, ref, name in (("ours", r_o, "ours"), ("mj_implicitfast", r_m, "MuJoCo implicitfast"), ("mj_RK4", r_m, "MuJoCo RK4"))
+                  if abs(acc[key][0]) < 10.0 * abs(ref[0])]
+    resolved = (f"The speed errors of {', '.join(unresolved)} are less than 10× their reference's own error: they are at the "
+                "references' resolution, not measured." if unresolved else "Every speed error is at least 10× its reference's own error.")
     goal_rate = 1e-3 / tw.med("ours")
     lines += [
         "",
@@ -853,10 +862,12 @@ def render_walk(wk: dict[str, Any]) -> list[str]:
         f"speed within {spread * 100:.2g} % of the command; the largest section differences are in "
         f"{', '.join(sorted({acc[k][2] for k in ('ours', 'mj_implicitfast', 'mj_RK4')}))} (joint rates at touchdown move "
         "fast, and a stride one tick longer or shorter shows there). For ours the interpolated section of "
-        "`WalkResult.poincare()` is the finer measure; this one is computed the same way for both simulators.",
+        "`WalkResult.poincare()` is the finer measure; this one is computed the same way for both simulators. "
+        f"{resolved}",
         "",
-        f"Against the walking issue's goals (≥ 1000× real time; at 10× smaller steps the mean speed within 1 % and "
-        f"the section within 1e-3): ours runs at {goal_rate:.0f}× real time, speed error {abs(e_o[0]) * 100:.2g} %, "
+        f"Against the walking issue's goals (≥ 1000× real time; against 10× smaller steps the mean speed within 1 % and "
+        f"the Poincaré fixed point within 1e-3), measured against the {ref_us:g} µs run: ours runs at {goal_rate:.0f}× real "
+        f"time, speed error {abs(e_o[0]) * 100:.2g} %, "
         f"section error {e_o[1]:.1e} — {'speed met' if abs(e_o[0]) < 0.01 else 'speed missed'}, "
         f"{'section met' if e_o[1] < 1e-3 else 'section missed'}, {'rate met' if goal_rate >= 1000 else 'rate missed'}. "
         f"`simulate_walk` is {tw.med('mj_implicitfast') / tw.med('ours'):.1f}× the MuJoCo implicitfast loop and "
@@ -903,19 +914,20 @@ def render_batch(bt: dict[str, Any]) -> list[str]:
 
 
 def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], wk: dict[str, Any], bt: dict[str, Any], dt: float, rounds: int, elapsed: float,
-           load: tuple[float, float]) -> str:
+           load: tuple[float, float], command: str) -> str:
     tf, ts, tt = fd["t"], stp["t"], std["t"]
     aba = tf.med("pin_aba")
     lines = [
         "## Comparison with Pinocchio and MuJoCo (issue 6)",
         "",
-        f"Generated by `python benches/compare.py` on {_dt.date.today().isoformat()}: CPU {cpu_model()} "
+        f"Generated by `{command}` on {_dt.date.today().isoformat()}: CPU {cpu_model()} "
         f"({os.cpu_count()} logical cores), Python {platform.python_version()}, numpy {np.__version__}, "
         f"harpy-rs {hr.__version__}, Pinocchio {pin.__version__}, MuJoCo {mujoco.__version__}. "
         f"Times are medians over {rounds} rounds (each the best of 3 repeats), all taken in this one run "
         f"({elapsed:.0f} s; load average {load[0]:.2f} before, {load[1]:.2f} after, on {os.cpu_count()} cores); compare the ratios, the machine drifts between runs. Models: our URDF with the "
         "knees locked (`pinocchio.buildReducedModel`, 10 DoF) and our MJCF with `knee=\"fixed\"` "
-        "(10 DoF, no extra mass): the same mechanics (docs/export.md). Every anchor passed its agreement "
+        "(10 DoF, no extra mass): the same mechanics (docs/export.md); walking needs moving knees, so it uses "
+        "`knee=\"servo\"`. Every anchor passed its agreement "
         "check before it was timed.",
         "",
         "### One forward-dynamics evaluation",
@@ -1036,7 +1048,8 @@ def main(argv: list[str] | None = None) -> int:
     except AgreementError as e:
         print(f"AGREEMENT CHECK FAILED: {e}", file=sys.stderr)
         return 1
-    section = render(fd, stp, std, wk, bt, dt, rounds, time.perf_counter() - start, (load0, os.getloadavg()[0]))
+    command = shlex.join(["python", "benches/compare.py", *(sys.argv[1:] if argv is None else argv)])
+    section = render(fd, stp, std, wk, bt, dt, rounds, time.perf_counter() - start, (load0, os.getloadavg()[0]), command)
     print()
     print(section)
     if not (args.quick or args.no_write):

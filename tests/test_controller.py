@@ -126,7 +126,7 @@ def test_bad_input_names_the_field(ctrl: hr.WalkController) -> None:
     with pytest.raises(hr.InvalidInputError, match=r"ground_forces.*\(2, 3\)"):
         ctrl.tick(x, 0.0, np.zeros(3))
     with pytest.raises(hr.InvalidInputError, match=r"ground_forces\[1, 2\]"):
-        ctrl.tick(x, 0.0, [[0, 0, 0], [0, 0, np.inf]])
+        ctrl.tick(x, 0.0, np.array([[0, 0, 0], [0, 0, np.inf]]))
     with pytest.raises(hr.InvalidInputError, match=r"\bt\b"):
         ctrl.tick(x, float("nan"), g)
     with pytest.raises(hr.InvalidInputError, match=r"ground_forces"):

@@ -23,7 +23,7 @@ from typing import Any, ClassVar, Literal, final, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from typing_extensions import disjoint_base
+from typing_extensions import Self, disjoint_base
 
 _F64 = NDArray[np.float64]
 _Method = Literal["rk4", "semi_implicit"]
@@ -408,7 +408,7 @@ class WalkController:
     """The walking controller of ``simulate_walk``, one tick per call (to drive another
     simulator, or ours step by step). The public entry point is ``harpy_rs.WalkController``."""
 
-    def __new__(cls, params: Params, config: dict[str, float] | Any | None, x0: ArrayLike, terrain: Terrain | None = None) -> WalkController:
+    def __new__(cls, params: Params, config: dict[str, float] | Any | None, x0: ArrayLike, terrain: Terrain | None = None) -> Self:
         """``config``: a dict of ControllerConfig fields, a ``harpy_rs.ControllerConfig`` or None
         (defaults); ``x0`` (30,) the robot's initial state (its joint angles are held until the
         feet land)."""
