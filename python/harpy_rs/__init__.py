@@ -41,7 +41,7 @@ from ._core import (
     time_to_fall,
 )
 
-from .walk import ControllerConfig, WalkResult, simulate_batch, simulate_walk
+from .walk import ControllerConfig, WalkController, WalkResult, simulate_batch, simulate_walk
 # The function `sweep` shadows its submodule's name: reach the rest with `from harpy_rs.sweep import ...`.
 from .sweep import SweepChangedError, SweepResult, read_sweep, sweep
 
@@ -73,6 +73,7 @@ __all__ = [
     "plots",
     "standing_state",
     "ControllerConfig",
+    "WalkController",
     "WalkResult",
     "simulate_walk",
     "simulate_batch",
