@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 
 import harpy_rs as hr
+from _report import cpu_model, write_section
 from harpy_rs import export as ex
 
 try:
@@ -81,15 +82,6 @@ def check(ok: bool, what: str, enforce: bool = True) -> None:
 # ---------------------------------------------------------------------------------------------
 # machine and timing
 
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def best_per_call(fn: Callable[[], Any], number: int, repeat: int = 3) -> float:
@@ -996,31 +988,6 @@ def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], wk: dic
     return "\n".join(lines)
 
 
-def write_section(path: Path, section: str) -> None:
-    """Replaces this script's block in docs/benchmarks.md (other sections are kept), atomically."""
-    block = f"{BEGIN}\n{section}\n{END}\n"
-    if path.exists():
-        text = path.read_text(encoding="utf-8")
-        if BEGIN in text and END in text:
-            head, rest = text.split(BEGIN, 1)
-            tail = rest.split(END, 1)[1].lstrip("\n")
-            text = head + block + ("\n" + tail if tail else "")
-        else:
-            text = text.rstrip("\n") + "\n\n" + block
-    else:
-        text = "# Benchmarks\n\nEach section is written by the script it names; rerun the script to update it.\n\n" + block
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -1053,7 +1020,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(section)
     if not (args.quick or args.no_write):
-        write_section(args.output, section)
+        write_section(args.output, BEGIN, END, section)
         print(f"wrote {args.output}")
     return 0
 

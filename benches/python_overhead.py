@@ -23,6 +23,7 @@ from typing import Callable
 import numpy as np
 
 import harpy_rs as hr
+from _report import cpu_model
 
 
 def per_call(f: Callable[[], object], calls: int, rounds: int) -> float:
@@ -47,16 +48,6 @@ def per_item(f: Callable[[], object], items: int, rounds: int) -> float:
         times.append((time.perf_counter() - t0) / items)
     return statistics.median(times)
 
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def main() -> None:
