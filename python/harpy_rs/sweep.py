@@ -362,14 +362,7 @@ def _canonical_base(duration: float, perturbation: Mapping[str, float] | None, s
             params = _core.Params.from_dict(dict(params), fixed.get("preset", "harpy"))
         else:
             raise TypeError(f"params: expected a harpy_rs.Params or a dict, got {type(params).__name__}")
-    if config is None:
-        cfg = ControllerConfig()
-    elif isinstance(config, ControllerConfig):
-        cfg = config
-    elif isinstance(config, Mapping):
-        cfg = ControllerConfig.from_dict(config)
-    else:
-        raise TypeError(f"config: expected a ControllerConfig or a dict, got {type(config).__name__}")
+    cfg = ControllerConfig.coerce(config)
     config_dict = {k: _canon(k, v) for k, v in cfg.to_dict().items()}
     config_dict.update({k: v for k, v in fixed.items() if k in CONFIG_FIELDS})
     settings = dict(_SETTINGS_DEFAULTS, duration=_number("duration", duration))

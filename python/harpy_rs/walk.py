@@ -86,6 +86,17 @@ class ControllerConfig:
         return {name: getattr(self, name) for name in _CONFIG_FIELDS}
 
     @classmethod
+    def coerce(cls, config: ControllerConfig | Mapping[str, Any] | None) -> ControllerConfig:
+        """A ControllerConfig from one, from a dict of fields, or the defaults from None."""
+        if config is None:
+            return cls()
+        if isinstance(config, ControllerConfig):
+            return config
+        if isinstance(config, Mapping):
+            return cls.from_dict(config)
+        raise TypeError(f"config: expected a ControllerConfig or a dict, got {type(config).__name__}")
+
+    @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> ControllerConfig:
         unknown = set(d) - {f.name for f in dataclasses.fields(cls)}
         if unknown:
@@ -275,14 +286,7 @@ class WalkResult:
 
 
 def _config_dict(config: ControllerConfig | Mapping[str, Any] | None, **overrides: Any) -> dict[str, float]:
-    if config is None:
-        cfg = ControllerConfig()
-    elif isinstance(config, ControllerConfig):
-        cfg = config
-    elif isinstance(config, Mapping):
-        cfg = ControllerConfig.from_dict(config)
-    else:
-        raise TypeError(f"config: expected a ControllerConfig or a dict, got {type(config).__name__}")
+    cfg = ControllerConfig.coerce(config)
     changes = {k: v for k, v in overrides.items() if v is not None}
     return cfg.replace(**changes).to_dict() if changes else cfg.to_dict()
 
