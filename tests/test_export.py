@@ -42,7 +42,7 @@ def floats(text: str) -> np.ndarray:
 def test_urdf_tree_masses_and_inertias(tmp_path: Path) -> None:
     p = hr.Params.preset("lab").replace(i_h=[[2e-4, 3e-5, 1e-5], [3e-5, 1.5e-4, 2e-5], [1e-5, 2e-5, 1e-4]])
     path = tmp_path / "h.urdf"
-    assert p.to_urdf(path) is None
+    assert p.to_urdf(path) == path
     root = ET.parse(path).getroot()
     links = {l.get("name"): l for l in root.findall("link")}
     joints = {j.get("name"): j for j in root.findall("joint")}
@@ -135,6 +135,10 @@ def test_mjcf_radians_masses_and_layout(tmp_path: Path) -> None:
     p = hr.Params.default()
     path = tmp_path / "h.xml"
     p.to_mjcf(path)
+    # Keyword options reach the writer: a fixed knee leaves no knee joints.
+    fixed = p.to_mjcf(tmp_path / "fixed.xml", knee="fixed")
+    assert "knee_l" not in {j.get("name") for j in ET.parse(fixed).getroot().iter("joint")}
+    assert "knee_l" in {j.get("name") for j in ET.parse(path).getroot().iter("joint")}
     root = ET.parse(path).getroot()
     assert root.tag == "mujoco"
     assert root.find("compiler").get("angle") == "radian"

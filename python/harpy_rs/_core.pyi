@@ -19,6 +19,7 @@ wrong shapes, NaN/inf and rotations with ‖R_BᵀR_B − I‖ > 1e-9 (or det �
 """
 
 import os
+import pathlib
 from collections.abc import Callable
 from typing import Any, ClassVar, Literal, final, overload
 
@@ -209,10 +210,12 @@ class Params:
     @property
     def thrust_max(self) -> float:
         """Bound on the norm of each thruster's force, N."""
-    def to_urdf(self, path: str | os.PathLike[str]) -> None:
-        """Writes the model as URDF (implemented in ``harpy_rs.export``)."""
-    def to_mjcf(self, path: str | os.PathLike[str]) -> None:
-        """Writes the model as MJCF for MuJoCo (implemented in ``harpy_rs.export``)."""
+    def to_urdf(self, path: str | os.PathLike[str], **options: Any) -> pathlib.Path:
+        """Writes the model as URDF and returns the path; ``options`` as
+        ``harpy_rs.export.write_urdf``."""
+    def to_mjcf(self, path: str | os.PathLike[str], **options: Any) -> pathlib.Path:
+        """Writes the model as MJCF and returns the path; ``options`` as
+        ``harpy_rs.export.write_mjcf`` (e.g. ``knee="fixed"``)."""
     def __eq__(self, other: object, /) -> bool: ...
     __hash__: ClassVar[None]  # type: ignore[assignment]
     def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]: ...

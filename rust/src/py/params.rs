@@ -251,16 +251,18 @@ impl PyParams {
         Ok((ctor, (self.to_dict(py)?,)))
     }
 
-    /// Writes the model as URDF (see docs/export.md for what the format cannot express).
-    fn to_urdf(slf: &Bound<'_, Self>, path: &Bound<'_, PyAny>) -> PyResult<()> {
-        slf.py().import("harpy_rs.export")?.call_method1("write_urdf", (slf, path))?;
-        Ok(())
+    /// Writes the model as URDF and returns the path; keyword options as
+    /// `harpy_rs.export.write_urdf` (docs/export.md: what the format cannot express).
+    #[pyo3(signature = (path, **options))]
+    fn to_urdf<'py>(slf: &Bound<'py, Self>, path: &Bound<'py, PyAny>, options: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        slf.py().import("harpy_rs.export")?.getattr("write_urdf")?.call((slf, path), options)
     }
 
-    /// Writes the model as MJCF for MuJoCo (see docs/export.md).
-    fn to_mjcf(slf: &Bound<'_, Self>, path: &Bound<'_, PyAny>) -> PyResult<()> {
-        slf.py().import("harpy_rs.export")?.call_method1("write_mjcf", (slf, path))?;
-        Ok(())
+    /// Writes the model as MJCF for MuJoCo and returns the path; keyword options as
+    /// `harpy_rs.export.write_mjcf` (knee mode, foot radius, integrator, ...).
+    #[pyo3(signature = (path, **options))]
+    fn to_mjcf<'py>(slf: &Bound<'py, Self>, path: &Bound<'py, PyAny>, options: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+        slf.py().import("harpy_rs.export")?.getattr("write_mjcf")?.call((slf, path), options)
     }
 }
 
