@@ -1,6 +1,6 @@
 """simulate_batch (issue 5, item 3): the rayon batch equals the serial runs bit for bit at any
 thread count, a run's failure is its own status, memory stays bounded without records, and
-Ctrl-C stops a batch (or one walk) promptly."""
+Ctrl-C stops a batch (or one walk, or a limit-cycle computation) promptly."""
 
 from __future__ import annotations
 
@@ -98,6 +98,9 @@ t0 = time.perf_counter()
 try:
     if sys.argv[1] == "batch":
         hr.simulate_batch([{"thrust_fraction": 0.3}] * 400, duration=200.0, threads=2)  # minutes of work
+    elif sys.argv[1] == "limit_cycle":
+        from harpy_rs import analysis
+        analysis.limit_cycle(dt=2e-6)  # hours of work at this step
     else:
         hr.simulate_walk(duration=1e5, record_every=10**6)
 except KeyboardInterrupt:
@@ -108,8 +111,8 @@ print("finished", flush=True)
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
-@pytest.mark.parametrize("entry", ["batch", "walk"])
-def test_ctrl_c_stops_a_batch_and_a_long_walk(entry: str) -> None:
+@pytest.mark.parametrize("entry", ["batch", "walk", "limit_cycle"])
+def test_ctrl_c_stops_a_batch_a_long_walk_and_a_limit_cycle(entry: str) -> None:
     proc = subprocess.Popen([sys.executable, "-c", CTRL_C_CHILD, entry], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stdout is not None

@@ -19,22 +19,22 @@ fn main() {
     let x0 = standing_state(&model, URDF_ZERO_KNEE, 0.02).unwrap();
     let lp = ClosedLoop::new(&model, &x0, &cfg, 1e-3, Method::SemiImplicit).unwrap();
     let t = std::time::Instant::now();
-    let (snap, hist) = poincare::settle(lp, strides, 3).unwrap();
+    let (snap, hist) = poincare::settle(lp, strides, 3, &mut || false).unwrap();
     println!("settled {} strides in {:.3} s; last change {:e}", hist.len(), t.elapsed().as_secs_f64(),
         hist.windows(2).last().map(|w| w[0].z.iter().zip(w[1].z.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)).unwrap_or(f64::NAN));
     if std::env::var("ONE").is_ok() {
         let j: usize = std::env::var("ONE").unwrap().parse().unwrap();
         let mut d = vec![0.0; poincare::SECTION_DIM];
-        let (a0, a1, ta) = poincare::evaluate(&snap, &d).unwrap();
+        let (a0, a1, ta) = poincare::evaluate(&snap, &d, &mut || false).unwrap();
         d[j] = 1e-3;
-        let (b0, b1, tb) = poincare::evaluate(&snap, &d).unwrap();
+        let (b0, b1, tb) = poincare::evaluate(&snap, &d, &mut || false).unwrap();
         println!("ticks {ta:?} {tb:?} snap.k {}", snap.k);
         for i in 0..poincare::SECTION_DIM { println!("{i:2} z0 {:+.6e} z1 {:+.6e}", b0[i] - a0[i], b1[i] - a1[i]); }
         return;
     }
     if std::env::var("SVD").is_ok() {
         let base = vec![0.0; poincare::SECTION_DIM];
-        let l = poincare::linearise(&snap, &base, eps).unwrap();
+        let l = poincare::linearise(&snap, &base, eps, &mut || false).unwrap();
         let sv = l.b.clone().svd(true, true);
         println!("B singular values {:?}", sv.singular_values.iter().map(|v| format!("{v:.2e}")).collect::<Vec<_>>());
         let names = poincare::section_names();
@@ -50,8 +50,8 @@ fn main() {
     }
     if std::env::var("COLS").is_ok() {
         let base = vec![0.0; poincare::SECTION_DIM];
-        let l1 = poincare::linearise(&snap, &base, eps).unwrap();
-        let l2 = poincare::linearise(&snap, &base, eps * 10.0).unwrap();
+        let l1 = poincare::linearise(&snap, &base, eps, &mut || false).unwrap();
+        let l2 = poincare::linearise(&snap, &base, eps * 10.0, &mut || false).unwrap();
         let names = poincare::section_names();
         for j in 0..poincare::SECTION_DIM {
             let da = (0..poincare::SECTION_DIM).map(|i| (l1.a[(i, j)] - l2.a[(i, j)]).abs()).fold(0.0, f64::max);
@@ -65,7 +65,7 @@ fn main() {
     if let Ok(g) = std::env::var("CONT_GAIN") {
         for gs in g.split(',') {
             snap.ctrl.cfg.placement_gain = gs.parse().unwrap();
-            let (d, res, lin) = poincare::newton(&snap, eps, 6, 1e-11, true).unwrap();
+            let (d, res, lin) = poincare::newton(&snap, eps, 6, 1e-11, true, &mut || false).unwrap();
             let m = lin.jacobian.complex_eigenvalues().iter().map(|c| c.norm()).fold(0.0, f64::max);
             println!("gain {gs}: residuals {:?} max|λ| {m:.4} |δ| {:e}", res.iter().map(|r| format!("{r:.1e}")).collect::<Vec<_>>(), d.iter().fold(0.0f64, |a, v| a.max(v.abs())));
             poincare::perturb(&mut snap, &d).unwrap();
@@ -73,7 +73,7 @@ fn main() {
         return;
     }
     let t = std::time::Instant::now();
-    let (delta, res, lin) = poincare::newton(&snap, eps, 4, 1e-11, std::env::var("FULL").is_ok()).unwrap();
+    let (delta, res, lin) = poincare::newton(&snap, eps, 4, 1e-11, std::env::var("FULL").is_ok(), &mut || false).unwrap();
     println!("newton residuals {:?} |delta| {:e} in {:.3} s, tick crossings {}", res, delta.iter().fold(0.0f64, |m, v| m.max(v.abs())), t.elapsed().as_secs_f64(), lin.tick_crossings);
     let mut ev: Vec<(f64, f64)> = lin.jacobian.complex_eigenvalues().iter().map(|c| (c.norm(), c.im)).collect();
     ev.sort_by(|a, b| b.0.total_cmp(&a.0));

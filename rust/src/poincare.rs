@@ -26,6 +26,9 @@ pub const ROBOT_DIM: usize = REDUCED_DIM;
 pub const SECTION_DIM: usize = ROBOT_DIM + MEMORY_DIM + 1;
 
 /// Names of the section coordinates.
+/// Ticks between two polls of the interrupt.
+const POLL_TICKS: usize = crate::sim::INTERRUPT_EVERY / 4;
+
 pub fn section_names() -> Vec<&'static str> {
     let mut v: Vec<&'static str> = REDUCED_NAMES[1..].to_vec();
     v.push("yaw");
@@ -55,9 +58,14 @@ fn section_point(lp: &ClosedLoop<'_>, t: f64, t_tick: f64, xs: &State) -> [f64; 
 }
 
 /// Runs the loop until `n` left touchdowns have happened (at most `max_ticks`).
-pub fn run_to_crossings(lp: &mut ClosedLoop<'_>, n: usize, max_ticks: usize) -> Result<Vec<Crossing>> {
+/// `interrupt` is polled every `INTERRUPT_EVERY / 4` ticks of the loop (Ctrl-C from Python).
+pub fn run_to_crossings(lp: &mut ClosedLoop<'_>, n: usize, max_ticks: usize, interrupt: &mut dyn FnMut() -> bool) -> Result<Vec<Crossing>> {
     let mut out = Vec::with_capacity(n);
     for _ in 0..max_ticks {
+        // By the loop's own tick count: a call often runs fewer ticks than one poll period.
+        if lp.k % POLL_TICKS == POLL_TICKS - 1 && interrupt() {
+            return Err(HarpyError::Interrupted);
+        }
         let mut hit: Option<(f64, State)> = None;
         let tick = lp.k;
         let t_tick = lp.time();
@@ -132,13 +140,13 @@ pub fn perturb(lp: &mut ClosedLoop<'_>, delta: &[f64]) -> Result<()> {
 /// A snapshot of the loop `lead` ticks before the left touchdown that follows `strides` left
 /// touchdowns after the first step, and the crossings seen on the way (the convergence
 /// history).
-pub fn settle<'m>(lp: ClosedLoop<'m>, strides: usize, lead: usize) -> Result<(ClosedLoop<'m>, Vec<Crossing>)> {
+pub fn settle<'m>(lp: ClosedLoop<'m>, strides: usize, lead: usize, interrupt: &mut dyn FnMut() -> bool) -> Result<(ClosedLoop<'m>, Vec<Crossing>)> {
     let budget = 200_000;
     let mut probe = lp.clone();
     // Skip the landing: crossings start once the gait has begun.
     let mut history = Vec::new();
     while history.len() < strides + 1 {
-        let c = run_to_crossings(&mut probe, 1, budget)?;
+        let c = run_to_crossings(&mut probe, 1, budget, interrupt)?;
         if probe.ctrl.steps > 0 {
             history.push(c[0].clone());
         }
@@ -147,6 +155,9 @@ pub fn settle<'m>(lp: ClosedLoop<'m>, strides: usize, lead: usize) -> Result<(Cl
     let target_tick = history.last().map(|c| c.tick).unwrap_or(0).saturating_sub(lead);
     let mut snap = lp;
     while snap.k < target_tick {
+        if snap.k % POLL_TICKS == 0 && interrupt() {
+            return Err(HarpyError::Interrupted);
+        }
         snap.tick(&[], &mut |_, _| {}).map_err(|f| HarpyError::Numerical(f.message))?;
     }
     history.pop();
@@ -154,10 +165,10 @@ pub fn settle<'m>(lp: ClosedLoop<'m>, strides: usize, lead: usize) -> Result<(Cl
 }
 
 /// z₀(δ), z₁(δ): the section points at this touchdown and the next, from a snapshot.
-pub fn evaluate(snapshot: &ClosedLoop<'_>, delta: &[f64]) -> Result<([f64; SECTION_DIM], [f64; SECTION_DIM], [usize; 2])> {
+pub fn evaluate(snapshot: &ClosedLoop<'_>, delta: &[f64], interrupt: &mut dyn FnMut() -> bool) -> Result<([f64; SECTION_DIM], [f64; SECTION_DIM], [usize; 2])> {
     let mut lp = snapshot.clone();
     perturb(&mut lp, delta)?;
-    let c = run_to_crossings(&mut lp, 2, 100_000)?;
+    let c = run_to_crossings(&mut lp, 2, 100_000, interrupt)?;
     Ok((c[0].z, c[1].z, [c[0].tick, c[1].tick]))
 }
 
@@ -180,9 +191,9 @@ pub struct Linearisation {
 pub const RANK_TOL: f64 = 1e-7;
 
 /// Central differences of z₀, z₁ with step `eps` in every section direction.
-pub fn linearise(snapshot: &ClosedLoop<'_>, base: &[f64], eps: f64) -> Result<Linearisation> {
+pub fn linearise(snapshot: &ClosedLoop<'_>, base: &[f64], eps: f64, interrupt: &mut dyn FnMut() -> bool) -> Result<Linearisation> {
     let n = SECTION_DIM;
-    let (z0, z1, ticks) = evaluate(snapshot, base)?;
+    let (z0, z1, ticks) = evaluate(snapshot, base, interrupt)?;
     let mut a = DMatrix::zeros(n, n);
     let mut b = DMatrix::zeros(n, n);
     let mut tick_crossings = 0;
@@ -191,8 +202,8 @@ pub fn linearise(snapshot: &ClosedLoop<'_>, base: &[f64], eps: f64) -> Result<Li
         let mut dm = base.to_vec();
         dp[j] += eps;
         dm[j] -= eps;
-        let (p0, p1, tp) = evaluate(snapshot, &dp)?;
-        let (m0, m1, tm) = evaluate(snapshot, &dm)?;
+        let (p0, p1, tp) = evaluate(snapshot, &dp, interrupt)?;
+        let (m0, m1, tm) = evaluate(snapshot, &dm, interrupt)?;
         let (col0, col1): (Vec<f64>, Vec<f64>) = if tp == ticks && tm == ticks {
             ((0..n).map(|i| (p0[i] - m0[i]) / (2.0 * eps)).collect(), (0..n).map(|i| (p1[i] - m1[i]) / (2.0 * eps)).collect())
         } else {
@@ -222,10 +233,10 @@ pub fn linearise(snapshot: &ClosedLoop<'_>, base: &[f64], eps: f64) -> Result<Li
 /// needed far from the fixed point, e.g. for an unstable orbit); otherwise the first ones are
 /// reused (chord). Stops at `steps` or when |P(z) − z|∞ < `tol`. Returns δ, the residual
 /// history and the linearisation at the last point.
-pub fn newton(snapshot: &ClosedLoop<'_>, eps: f64, steps: usize, tol: f64, relinearise: bool) -> Result<(Vec<f64>, Vec<f64>, Linearisation)> {
+pub fn newton(snapshot: &ClosedLoop<'_>, eps: f64, steps: usize, tol: f64, relinearise: bool, interrupt: &mut dyn FnMut() -> bool) -> Result<(Vec<f64>, Vec<f64>, Linearisation)> {
     let n = SECTION_DIM;
     let mut delta = vec![0.0; n];
-    let mut lin = linearise(snapshot, &delta, eps)?;
+    let mut lin = linearise(snapshot, &delta, eps, interrupt)?;
     let mut residuals = vec![(0..n).map(|i| (lin.z1[i] - lin.z0[i]).abs()).fold(0.0, f64::max)];
     let factor = |lin: &Linearisation| -> Result<_> {
         let svd = lin.b.clone().svd(true, true);
@@ -240,7 +251,7 @@ pub fn newton(snapshot: &ClosedLoop<'_>, eps: f64, steps: usize, tol: f64, relin
             break;
         }
         if relinearise && it > 0 {
-            lin = linearise(snapshot, &delta, eps)?;
+            lin = linearise(snapshot, &delta, eps, interrupt)?;
             (binv, step_matrix) = factor(&lin)?;
         }
         let f = DVector::from_iterator(n, (0..n).map(|i| z1[i] - z0[i]));
@@ -249,9 +260,9 @@ pub fn newton(snapshot: &ClosedLoop<'_>, eps: f64, steps: usize, tol: f64, relin
         for i in 0..n {
             delta[i] += d[i];
         }
-        (z0, z1, _) = evaluate(snapshot, &delta)?;
+        (z0, z1, _) = evaluate(snapshot, &delta, interrupt)?;
         residuals.push((0..n).map(|i| (z1[i] - z0[i]).abs()).fold(0.0, f64::max));
     }
-    let lin = linearise(snapshot, &delta, eps)?;
+    let lin = linearise(snapshot, &delta, eps, interrupt)?;
     Ok((delta, residuals, lin))
 }

@@ -298,15 +298,16 @@ pub fn limit_cycle_raw<'py>(
     }
     let method = Method::parse(method).py()?;
     let results = py.detach(|| -> crate::error::Result<Vec<_>> {
+        let interrupt = &mut || Python::attach(|py| py.check_signals().is_err());
         let lp = crate::sim::ClosedLoop::new(&model, &x, &cfg, dt, method)?;
-        let (mut snap, history) = poincare::settle(lp, settle_strides, 3)?;
+        let (mut snap, history) = poincare::settle(lp, settle_strides, 3, interrupt)?;
         let mut out = Vec::new();
         for (i, c) in steps.iter().enumerate() {
             snap.ctrl.cfg = *c;
-            let (delta, residuals, lin) = poincare::newton(&snap, eps, newton_steps, tol, true)?;
+            let (delta, residuals, lin) = poincare::newton(&snap, eps, newton_steps, tol, true, interrupt)?;
             // The same linearisation with a larger step, to show the differences have converged.
-            let check = poincare::linearise(&snap, &delta, eps * check_factor)?;
-            let (_, _, ticks) = poincare::evaluate(&snap, &delta)?;
+            let check = poincare::linearise(&snap, &delta, eps * check_factor, interrupt)?;
+            let (_, _, ticks) = poincare::evaluate(&snap, &delta, interrupt)?;
             poincare::perturb(&mut snap, &delta)?;
             // The next continuation step starts from the fixed point just found.
             out.push((i, delta, residuals, lin, check, ticks, if i == 0 { history.clone() } else { vec![] }));
