@@ -82,6 +82,8 @@ def cmd_walk(args: argparse.Namespace) -> int:
     print(f"harpy-rs {_core.__version__}: walking {args.duration:g} s at {args.speed if args.speed is not None else config.get('speed', 0.3)} m/s, "
           f"thrust fraction {args.thrust_fraction if args.thrust_fraction is not None else config.get('thrust_fraction', 0.3)}, "
           f"dropped {args.drop * 100:g} cm ({_params_label(args)})")
+    if not args.no_progress:
+        import tqdm.auto  # noqa: F401  (imported here so the timing below is the walk's own)
     t0 = time.perf_counter()
     result = simulate_walk(
         duration=args.duration, speed=args.speed, thrust_fraction=args.thrust_fraction, params=params, config=config or None,
