@@ -129,3 +129,28 @@ def any_states() -> st.SearchStrategy[np.ndarray]:
 def inputs() -> st.SearchStrategy[np.ndarray]:
     """Six inputs of moderate size (N·m, rad/s², N)."""
     return vec(6, -5.0, 5.0)
+
+
+def interrupt_child(code: str, arg: str, after: float) -> tuple[str, str, float, int]:
+    """Runs `code` (which prints "ready" before its long call) in a fresh interpreter with
+    `arg`, sends SIGINT `after` s past "ready", and returns its stdout, stderr, the seconds it
+    took to exit after the signal, and its return code."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-c", code, arg], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(after)
+        sent = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+        waited = time.perf_counter() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return out, err, waited, proc.returncode

@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 import numpy as np
 import pytest
-from conftest import rotation
+from conftest import interrupt_child, rotation
 
 import harpy_rs as hr
 
@@ -456,20 +456,10 @@ print("finished", flush=True)
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 @pytest.mark.parametrize("entry", ["simulate", "step"])
 def test_ctrl_c_stops_a_long_call(entry: str) -> None:
-    proc = subprocess.Popen([sys.executable, "-c", CTRL_C_CHILD, entry], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        assert proc.stdout is not None
-        assert proc.stdout.readline().strip() == "ready"
-        time.sleep(0.5)  # well inside the long call
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    out, err, _, returncode = interrupt_child(CTRL_C_CHILD, entry, after=0.5)  # well inside the long call
     lines = out.split()
     assert "finished" not in lines
     assert lines[0] == "interrupted", (out, err[-2000:])
     assert float(lines[1]) >= 0.3  # the signal arrived while the call was running
     assert "KeyboardInterrupt" in err
-    assert proc.returncode == -signal.SIGINT  # CPython re-raises SIGINT on an uncaught KeyboardInterrupt
+    assert returncode == -signal.SIGINT  # CPython re-raises SIGINT on an uncaught KeyboardInterrupt

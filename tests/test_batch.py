@@ -5,14 +5,13 @@ Ctrl-C stops a batch (or one walk, or a limit-cycle computation) promptly."""
 from __future__ import annotations
 
 import os
-import signal
-import subprocess
 import sys
 import threading
 import time
 
 import numpy as np
 import pytest
+from conftest import interrupt_child
 
 import harpy_rs as hr
 
@@ -113,19 +112,7 @@ print("finished", flush=True)
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 @pytest.mark.parametrize("entry", ["batch", "walk", "limit_cycle"])
 def test_ctrl_c_stops_a_batch_a_long_walk_and_a_limit_cycle(entry: str) -> None:
-    proc = subprocess.Popen([sys.executable, "-c", CTRL_C_CHILD, entry], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        assert proc.stdout is not None
-        assert proc.stdout.readline().strip() == "ready"
-        time.sleep(1.0)  # inside the long call
-        sent = time.perf_counter()
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
-        waited = time.perf_counter() - sent
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    out, err, waited, _ = interrupt_child(CTRL_C_CHILD, entry, after=1.0)  # inside the long call
     lines = out.split()
     assert "finished" not in lines
     assert lines[0] == "interrupted", (out, err[-2000:])
