@@ -11,11 +11,16 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use harpy_rs::dynamics::{MassFactor, Vec10, state_derivative};
 use harpy_rs::pose::{URDF_ZERO_KNEE, standing_state};
-use harpy_rs::{Inputs, Method, Model, Params, State, Stepper, Terrain, so3};
+use harpy_rs::{Inputs, Method, Model, Params, State, Stepper, Terrain};
 use nalgebra::{Cholesky, Vector3};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
 use std::sync::atomic::{AtomicUsize, Ordering};
+
+// The tests' seeded random states (splitmix64), shared rather than copied.
+#[path = "../rust/tests/common/mod.rs"]
+mod common;
+use common::{Rng, random_state};
 
 /// The system allocator, counting allocations (to show there are none per evaluation).
 struct Counting;
@@ -48,35 +53,6 @@ fn allocations(n: usize, mut f: impl FnMut()) -> usize {
     ALLOCATIONS.load(Ordering::Relaxed) - before
 }
 
-/// splitmix64, as in rust/tests/common: deterministic random states without extra crates.
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    fn vec3(&mut self, s: f64) -> Vector3<f64> {
-        Vector3::new(self.uniform(-s, s), self.uniform(-s, s), self.uniform(-s, s))
-    }
-}
-
-/// Tumbling flight, feet far above the ground.
-fn flight_state(rng: &mut Rng) -> State {
-    let mut x = State::at_rest(Vector3::new(0.1, -0.2, 3.0));
-    x.r = so3::exp(&rng.vec3(2.0));
-    for k in 0..6 {
-        x.q[k] = rng.uniform(-1.0, 1.0);
-        x.qd[k] = rng.uniform(-3.0, 3.0);
-    }
-    x.w = rng.vec3(3.0);
-    x.pd = rng.vec3(2.0);
-    x
-}
 
 /// Standing on both feet at the static sink m g / (2 k_gp), sliding slowly so that the
 /// friction law is on its Stribeck branch rather than exactly zero.
@@ -95,7 +71,7 @@ fn inputs() -> Inputs {
 fn benches(c: &mut Criterion) {
     let model = Model::new(Params::harpy(), Terrain::default()).expect("harpy preset");
     let stand = standing(&model);
-    let flight = flight_state(&mut Rng(7));
+    let flight = random_state(&mut Rng(7));
     let u = inputs();
     assert!(model.ground_forces(&stand).iter().all(|f| f.z > 0.0), "both feet must be in contact");
     assert!(model.ground_forces(&flight).iter().all(|f| *f == Vector3::zeros()), "flight must be in flight");
@@ -131,6 +107,26 @@ fn benches(c: &mut Criterion) {
         if !name.starts_with("step/") {
             assert_eq!(n, 0, "{name} allocates");
         }
+    }
+
+    // The closed loop's step (controller tick, integrator, touchdown location) allocates
+    // nothing either: 1000 ticks of walking span several touchdowns.
+    {
+        let cfg = harpy_rs::control::ControllerConfig::default();
+        let x0 = standing_state(&model, URDF_ZERO_KNEE, 0.02).expect("standing pose");
+        let mut lp = harpy_rs::sim::ClosedLoop::new(&model, &x0, &cfg, 1e-3, Method::SemiImplicit).unwrap();
+        for _ in 0..3000 {
+            lp.tick(&[], &mut |_, _| {}).unwrap(); // past the landing, into the gait
+        }
+        let mut touchdowns = 0;
+        let n = allocations(1, || {
+            for _ in 0..1000 {
+                lp.tick(&[], &mut |_, _| touchdowns += 1).unwrap();
+            }
+        });
+        println!("closed_loop/tick: {n} heap allocations in 1000 ticks ({touchdowns} touchdowns)");
+        assert!(touchdowns > 0);
+        assert_eq!(n, 0, "the closed-loop tick allocates");
     }
 
     let mut g = c.benchmark_group("core");

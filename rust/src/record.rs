@@ -17,12 +17,17 @@ pub struct Touchdown {
 
 /// State at the fraction α ∈ [0, 1] between two consecutive states: R_B along the geodesic,
 /// everything else linearly.
+/// Runs inside the step loop at touchdowns, so it allocates nothing.
 pub fn interpolate(a: &State, b: &State, alpha: f64) -> State {
-    let mut out = State::from_slice_unchecked(
-        &a.to_array().iter().zip(b.to_array().iter()).map(|(u, v)| u + alpha * (v - u)).collect::<Vec<f64>>(),
-    );
-    out.r = a.r * so3::exp(&(so3::log(&(a.r.transpose() * b.r)) * alpha));
-    out
+    let lerp6 = |u: &[f64; 6], v: &[f64; 6]| std::array::from_fn(|k| u[k] + alpha * (v[k] - u[k]));
+    State {
+        r: a.r * so3::exp(&(so3::log(&(a.r.transpose() * b.r)) * alpha)),
+        p: a.p + (b.p - a.p) * alpha,
+        q: lerp6(&a.q, &b.q),
+        w: a.w + (b.w - a.w) * alpha,
+        pd: a.pd + (b.pd - a.pd) * alpha,
+        qd: lerp6(&a.qd, &b.qd),
+    }
 }
 
 /// Channels recorded per sample, row-major.
