@@ -14,7 +14,7 @@
 
 use crate::error::{HarpyError, Result};
 use crate::ground::{self, ContactPoint};
-use crate::kinematics::{Chain, Geometry, Kinematics, LEFT, RIGHT, generalized_force, point_velocity_body};
+use crate::kinematics::{Chain, Geometry, Kinematics, LEFT, RIGHT, generalized_force, point_velocity_body, rotate_inertia_x, rotate_inertia_y};
 use crate::params::Params;
 use crate::so3::hat;
 use crate::state::{GAMMA, NA, PHI_H, PHI_K, State};
@@ -87,8 +87,11 @@ struct Composite {
 
 impl Composite {
     fn point(m: f64, c: &Vector3<f64>, i_c: &Matrix3<f64>) -> Self {
-        let cx = hat(c);
-        Composite { m, h: c * m, j: i_c - cx * cx * m }
+        // Parallel-axis term −m [c]×² = m (|c|² I − c cᵀ).
+        let (x, y, z) = (c.x, c.y, c.z);
+        let (xy, xz, yz) = (-m * x * y, -m * x * z, -m * y * z);
+        let pa = Matrix3::new(m * (y * y + z * z), xy, xz, xy, m * (x * x + z * z), yz, xz, yz, m * (x * x + y * y));
+        Composite { m, h: c * m, j: i_c + pa }
     }
 
     fn add(&self, o: &Composite) -> Self {
@@ -113,10 +116,11 @@ pub struct Frame {
 
 /// Factor of the 10×10 mass matrix M̃ that uses its structure: the four hip-joint rows form two
 /// 2×2 blocks (the legs do not couple), so they are eliminated first in closed form and only the
-/// 6×6 Schur complement S = A − B D⁻¹ Bᵀ of the body block needs a Cholesky factor. It is the
-/// Cholesky factorisation of M̃ with the joint rows ordered first, without the products of
-/// known zeros (≈ a third of the dense 10×10 work). Requires the cross-leg joint entries of M̃ to
-/// be zero, as the tree has them (`mass_matrix_body`); a joint servo only adds to the diagonal.
+/// 6×6 Schur complement S = A − B D⁻¹ Bᵀ of the body block is factorised, as S = L diag(d) Lᵀ
+/// (no square roots: they sit on the factorisation's dependency chain). It is the LDLᵀ
+/// factorisation of M̃ with the joint rows ordered first, without the products of known zeros.
+/// Requires the cross-leg joint entries of M̃ to be zero, as the tree has them
+/// (`mass_matrix_body`); a joint servo only adds to the diagonal.
 #[derive(Debug, Clone, Copy)]
 pub struct MassFactor {
     /// Per leg s, D_s⁻¹ of the (γ_s, φ_hs) block as (d_gg, d_gp, d_pp).
@@ -125,9 +129,9 @@ pub struct MassFactor {
     b: [[f64; 6]; 4],
     /// W = D⁻¹ Bᵀ, by joint row.
     w: [[f64; 6]; 4],
-    /// Row-major lower triangle of the Cholesky factor of S, and its inverse diagonal.
+    /// Unit lower factor of S by column (l[k][i], i > k), and 1/d.
     l: [[f64; 6]; 6],
-    inv_diag: [f64; 6],
+    inv_d: [f64; 6],
 }
 
 /// Joint columns (6 + j) of leg s: γ_s is j = s, φ_hs is j = 2 + s.
@@ -158,34 +162,41 @@ impl MassFactor {
                 w[p][i] = dgp * b[g][i] + dpp * b[p][i];
             }
         }
-        let mut l = [[0.0; 6]; 6];
-        let mut inv_diag = [0.0; 6];
-        for i in 0..6 {
-            for k in 0..=i {
-                // S_ik = A_ik − Σ_j B_ij W_jk, then the Cholesky recurrence.
-                let mut sum = m[(i, k)];
+        // S by column, whole (fixed trip counts: the loops unroll and vectorise).
+        let mut sc = [[0.0; 6]; 6];
+        for k in 0..6 {
+            for i in 0..6 {
+                let mut v = m[(i, k)];
                 for j in 0..4 {
-                    sum -= b[j][i] * w[j][k];
+                    v -= b[j][i] * w[j][k];
                 }
-                for q in 0..k {
-                    sum -= l[i][q] * l[k][q];
-                }
-                if i == k {
-                    if !(sum > 0.0) {
-                        return None;
-                    }
-                    let dg = sum.sqrt();
-                    l[i][i] = dg;
-                    inv_diag[i] = 1.0 / dg;
-                } else {
-                    l[i][k] = sum * inv_diag[k];
+                sc[k][i] = v;
+            }
+        }
+        // Right-looking LDLᵀ on the columns of S.
+        let mut inv_d = [0.0; 6];
+        for k in 0..6 {
+            let d = sc[k][k];
+            if !(d > 0.0) {
+                return None;
+            }
+            let inv = 1.0 / d;
+            inv_d[k] = inv;
+            let col = sc[k];
+            for i in (k + 1)..6 {
+                sc[k][i] = col[i] * inv;
+            }
+            for j in (k + 1)..6 {
+                let f = sc[k][j];
+                for i in j..6 {
+                    sc[j][i] -= f * col[i];
                 }
             }
         }
-        Some(MassFactor { d_inv, b, w, l, inv_diag })
+        Some(MassFactor { d_inv, b, w, l: sc, inv_d })
     }
 
-    /// M̃⁻¹ [b₁ … b_K] for K right-hand sides at once (the inner loops run across them).
+    /// M̃⁻¹ [b₁ … b_K] for K right-hand sides at once.
     pub fn solve_many<const K: usize>(&self, rhs: &[[f64; 10]; K]) -> [[f64; 10]; K] {
         let mut out = [[0.0; 10]; K];
         for c in 0..K {
@@ -197,24 +208,30 @@ impl MassFactor {
                 y[g] = dgg * r[6 + g] + dgp * r[6 + p];
                 y[p] = dgp * r[6 + g] + dpp * r[6 + p];
             }
-            // S z_a = r_a − B y_d by the Cholesky factor of S.
+            // S z_a = r_a − B y_d: L, diag(d), Lᵀ.
             let mut z = [0.0; 6];
             for i in 0..6 {
-                let mut sum = r[i];
+                let mut v = r[i];
                 for j in 0..4 {
-                    sum -= self.b[j][i] * y[j];
+                    v -= self.b[j][i] * y[j];
                 }
-                for q in 0..i {
-                    sum -= self.l[i][q] * z[q];
+                z[i] = v;
+            }
+            for k in 0..6 {
+                let zk = z[k];
+                for i in (k + 1)..6 {
+                    z[i] -= self.l[k][i] * zk;
                 }
-                z[i] = sum * self.inv_diag[i];
+            }
+            for k in 0..6 {
+                z[k] *= self.inv_d[k];
             }
             for i in (0..6).rev() {
-                let mut sum = z[i];
+                let mut v = z[i];
                 for q in (i + 1)..6 {
-                    sum -= self.l[q][i] * z[q];
+                    v -= self.l[i][q] * z[q];
                 }
-                z[i] = sum * self.inv_diag[i];
+                z[i] = v;
             }
             // z_d = y_d − W z_a.
             let o = &mut out[c];
@@ -271,12 +288,9 @@ impl Model {
 
     pub fn frame(&self, x: &State) -> Frame {
         let kin = Kinematics::new(&self.geo, x);
-        let rot = |r: &Matrix3<f64>, i: &Matrix3<f64>| r * i * r.transpose();
-        Frame {
-            i_h: [rot(&kin.legs[0].rot_pelvis, &self.geo.i_h[0]), rot(&kin.legs[1].rot_pelvis, &self.geo.i_h[1])],
-            i_k: [rot(&kin.legs[0].rot_thigh, &self.geo.i_k[0]), rot(&kin.legs[1].rot_thigh, &self.geo.i_k[1])],
-            kin,
-        }
+        let hip = |s: usize| rotate_inertia_x(&self.geo.i_h[s], kin.legs[s].cs_gamma);
+        let knee = |s: usize| rotate_inertia_x(&rotate_inertia_y(&self.geo.i_k[s], kin.legs[s].cs_phi), kin.legs[s].cs_gamma);
+        Frame { i_h: [hip(LEFT), hip(RIGHT)], i_k: [knee(LEFT), knee(RIGHT)], kin }
     }
 
     /// Kinematics, M̃ (factorised) and h̃ at x.
@@ -546,8 +560,12 @@ impl Model {
     pub fn ground_forces_at(&self, x: &State, fr: &Frame) -> [Vector3<f64>; 2] {
         let mut out = [Vector3::zeros(); 2];
         for s in [LEFT, RIGHT] {
-            let (pf, vf) = self.foot_state(x, &fr.kin, s);
-            out[s] = ground::contact_force(&self.params, &self.terrain, &ContactPoint { p: pf, v: vf });
+            // The foot's velocity only matters in contact (flight skips it).
+            let pf = x.p + x.r * fr.kin.legs[s].r_f;
+            if ground::penetration(&self.terrain, &pf).0 < 0.0 {
+                let (pf, vf) = self.foot_state(x, &fr.kin, s);
+                out[s] = ground::contact_force(&self.params, &self.terrain, &ContactPoint { p: pf, v: vf });
+            }
         }
         out
     }

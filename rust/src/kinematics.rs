@@ -11,7 +11,6 @@
 //! Everything here is in body coordinates, relative to p_B ("r" = position relative to p_B).
 
 use crate::params::Params;
-use crate::so3::{rot_x, rot_y};
 use crate::state::{GAMMA, PHI_H, PHI_K, State};
 use nalgebra::{Matrix3, Vector3};
 
@@ -57,7 +56,7 @@ impl Geometry {
     /// l4(φ_k) in the thigh frame and its derivative with respect to φ_k.
     #[inline]
     pub fn l4(&self, phi_k: f64) -> (Vector3<f64>, Vector3<f64>) {
-        let (s, c) = phi_k.sin_cos();
+        let (s, c) = libm::sincos(phi_k);
         (
             Vector3::new(-self.l4a * c, 0.0, -(self.l4b + self.l4a * s)),
             Vector3::new(self.l4a * s, 0.0, -self.l4a * c),
@@ -84,6 +83,33 @@ pub struct Leg {
     pub z_h: Vector3<f64>,
     /// ∂r_F/∂φ_k.
     pub dr_f_dphik: Vector3<f64>,
+    /// (cos, sin) of γ_h and of φ_h.
+    pub cs_gamma: (f64, f64),
+    pub cs_phi: (f64, f64),
+}
+
+/// Rx(a) I Rx(a)ᵀ of a symmetric I, from (cos a, sin a): only the y–z block turns.
+#[inline]
+pub fn rotate_inertia_x(i: &Matrix3<f64>, (c, s): (f64, f64)) -> Matrix3<f64> {
+    let (cc, ss, cs) = (c * c, s * s, c * s);
+    let xy = c * i[(0, 1)] - s * i[(0, 2)];
+    let xz = s * i[(0, 1)] + c * i[(0, 2)];
+    let yy = cc * i[(1, 1)] - 2.0 * cs * i[(1, 2)] + ss * i[(2, 2)];
+    let zz = ss * i[(1, 1)] + 2.0 * cs * i[(1, 2)] + cc * i[(2, 2)];
+    let yz = cs * (i[(1, 1)] - i[(2, 2)]) + (cc - ss) * i[(1, 2)];
+    Matrix3::new(i[(0, 0)], xy, xz, xy, yy, yz, xz, yz, zz)
+}
+
+/// Ry(a) I Ry(a)ᵀ of a symmetric I, from (cos a, sin a): only the z–x block turns.
+#[inline]
+pub fn rotate_inertia_y(i: &Matrix3<f64>, (c, s): (f64, f64)) -> Matrix3<f64> {
+    let (cc, ss, cs) = (c * c, s * s, c * s);
+    let xx = cc * i[(0, 0)] + 2.0 * cs * i[(0, 2)] + ss * i[(2, 2)];
+    let zz = ss * i[(0, 0)] - 2.0 * cs * i[(0, 2)] + cc * i[(2, 2)];
+    let xz = cs * (i[(2, 2)] - i[(0, 0)]) + (cc - ss) * i[(0, 2)];
+    let xy = c * i[(0, 1)] + s * i[(1, 2)];
+    let yz = c * i[(1, 2)] - s * i[(0, 1)];
+    Matrix3::new(xx, xy, xz, xy, i[(1, 1)], yz, xz, yz, zz)
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -94,21 +120,28 @@ pub struct Kinematics {
 impl Kinematics {
     pub fn new(geo: &Geometry, x: &State) -> Self {
         let leg = |s: usize| {
-            let rot_pelvis = rot_x(x.q[GAMMA[s]]);
-            let rot_thigh = rot_pelvis * rot_y(x.q[PHI_H[s]]);
+            let (sg, cg) = libm::sincos(x.q[GAMMA[s]]);
+            let (sp, cp) = libm::sincos(x.q[PHI_H[s]]);
+            // Rx(γ) and Rx(γ) Ry(φ_h) written out (their zeros are known).
+            let rot_pelvis = Matrix3::new(1.0, 0.0, 0.0, 0.0, cg, -sg, 0.0, sg, cg);
+            let rot_thigh = Matrix3::new(cp, 0.0, sp, sg * sp, cg, -sg * cp, -cg * sp, sg, cg * cp);
             let r_p = geo.l1[s];
             let r_h = r_p + rot_pelvis * geo.l2[s];
             let r_k = r_h + rot_thigh * geo.l3[s];
             let (l4, dl4) = geo.l4(x.q[PHI_K[s]]);
+            // l4 and its derivative lie in the thigh's x–z plane.
+            let (tx, tz) = (rot_thigh.column(0).into_owned(), rot_thigh.column(2).into_owned());
             Leg {
                 rot_pelvis,
                 rot_thigh,
                 r_p,
                 r_h,
                 r_k,
-                r_f: r_k + rot_thigh * l4,
-                z_h: rot_pelvis * Vector3::y(),
-                dr_f_dphik: rot_thigh * dl4,
+                r_f: r_k + tx * l4.x + tz * l4.z,
+                z_h: Vector3::new(0.0, cg, sg),
+                dr_f_dphik: tx * dl4.x + tz * dl4.z,
+                cs_gamma: (cg, sg),
+                cs_phi: (cp, sp),
             }
         };
         Kinematics { legs: [leg(LEFT), leg(RIGHT)] }
