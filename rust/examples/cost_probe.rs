@@ -3,14 +3,18 @@
 //!
 //!   valgrind --tool=callgrind target/release/examples/cost_probe forward_flight 100000
 //!
-//! Per call = (total − total at N = 0) / N. Pieces: forward_flight, forward_standing,
-//! prepare, semi_implicit_step, walk_tick.
+//! Per call = (total − total at N = 0) / N; run natively it prints the wall-clock time per call.
+//! Pieces: frame, mass_blocks, bias, factor_solve, forward_flight, forward_standing, prepare,
+//! semi_implicit_step, walk_tick.
 use harpy_rs::control::ControllerConfig;
 use harpy_rs::pose::{URDF_ZERO_KNEE, standing_state};
 use harpy_rs::sim::ClosedLoop;
-use harpy_rs::{Inputs, Method, Model, Params, State, Stepper, Terrain};
+use harpy_rs::{Inputs, Method, Model, Params, Stepper, Terrain};
 use nalgebra::Vector3;
 use std::hint::black_box;
+
+#[path = "../tests/common/mod.rs"]
+mod common;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -22,13 +26,45 @@ fn main() {
     let sink = p.total_mass() * p.g / (2.0 * p.k_gp);
     let mut stand = standing_state(&model, URDF_ZERO_KNEE, -sink).unwrap();
     stand.pd = Vector3::new(0.003, -0.001, -0.002);
-    let mut flight = State::at_rest(Vector3::new(0.1, -0.2, 2.5));
-    flight.r = harpy_rs::so3::exp(&Vector3::new(0.3, -1.1, 0.7));
-    flight.q = [0.2, -0.3, 0.5, -0.4, 0.6, -0.7];
-    flight.qd = [1.0, -2.0, 0.5, 1.5, -0.8, 2.2];
-    flight.w = Vector3::new(1.2, -0.4, 2.0);
-    flight.pd = Vector3::new(0.5, 1.0, -1.5);
+    // The benches' flight state (benches/dynamics.rs).
+    let flight = common::random_state(&mut common::Rng(7));
+    let t0 = std::time::Instant::now();
     match piece {
+        "frame" => (0..n).for_each(|_| {
+            black_box(model.frame(black_box(&flight)));
+        }),
+        "mass_blocks" => {
+            let fr = model.frame(&flight);
+            (0..n).for_each(|_| {
+                black_box(model.mass_blocks(black_box(&fr)));
+            })
+        }
+        "bias" => {
+            let fr = model.frame(&flight);
+            (0..n).for_each(|_| {
+                black_box(model.bias_body(black_box(&flight), black_box(&fr)));
+            })
+        }
+        "factor_solve" => {
+            let mb = model.mass_blocks(&model.frame(&flight));
+            let rhs = harpy_rs::dynamics::Vec10::repeat(0.5);
+            (0..n).for_each(|_| {
+                black_box(harpy_rs::dynamics::MassFactor::from_blocks(black_box(&mb)).unwrap().solve(&rhs));
+            })
+        }
+        "factor" => {
+            let mb = model.mass_blocks(&model.frame(&flight));
+            (0..n).for_each(|_| {
+                black_box(harpy_rs::dynamics::MassFactor::from_blocks(black_box(&mb)).unwrap());
+            })
+        }
+        "solve" => {
+            let f = harpy_rs::dynamics::MassFactor::from_blocks(&model.mass_blocks(&model.frame(&flight))).unwrap();
+            let rhs = harpy_rs::dynamics::Vec10::repeat(0.5);
+            (0..n).for_each(|_| {
+                black_box(black_box(&f).solve(black_box(&rhs)));
+            })
+        }
         "forward_flight" => (0..n).for_each(|_| {
             black_box(model.forward(black_box(&flight), &u, None, &[]).unwrap());
         }),
@@ -55,5 +91,8 @@ fn main() {
             })
         }
         other => panic!("unknown piece {other}"),
+    }
+    if n > 0 {
+        eprintln!("{piece}: {:.1} ns per call", t0.elapsed().as_secs_f64() * 1e9 / n as f64);
     }
 }

@@ -115,12 +115,15 @@ pub struct Frame {
 }
 
 /// Factor of the 10×10 mass matrix M̃ that uses its structure: the four hip-joint rows form two
-/// 2×2 blocks (the legs do not couple), so they are eliminated first in closed form and only the
-/// 6×6 Schur complement S = A − B D⁻¹ Bᵀ of the body block is factorised, as S = L diag(d) Lᵀ
-/// (no square roots: they sit on the factorisation's dependency chain). It is the LDLᵀ
-/// factorisation of M̃ with the joint rows ordered first, without the products of known zeros.
-/// Requires the cross-leg joint entries of M̃ to be zero, as the tree has them
-/// (`mass_matrix_body`); a joint servo only adds to the diagonal.
+/// 2×2 blocks (the legs do not couple), eliminated first in closed form; the 6×6 Schur
+/// complement S = A − B D⁻¹ Bᵀ of the body block is then split into its rotational and
+/// translational 3×3 blocks, S = [[S_ww, S_wv], [S_vw, S_vv]], and eliminated by two explicit
+/// 3×3 inverses (S_vv and T = S_ww − S_wv S_vv⁻¹ S_vw, each by its adjugate). Every solve is
+/// then a few short matrix–vector products: no triangular substitution, whose one-after-another
+/// divisions and updates were the longest dependency chain of an evaluation. Both blocks are
+/// symmetric positive definite when M̃ is; each inverse checks its leading minors. Requires the
+/// cross-leg joint entries of M̃ to be zero, as the tree has them (`mass_matrix_body`); a
+/// joint servo only adds to the diagonal.
 #[derive(Debug, Clone, Copy)]
 pub struct MassFactor {
     /// Per leg s, D_s⁻¹ of the (γ_s, φ_hs) block as (d_gg, d_gp, d_pp).
@@ -129,27 +132,114 @@ pub struct MassFactor {
     b: [[f64; 6]; 4],
     /// W = D⁻¹ Bᵀ, by joint row.
     w: [[f64; 6]; 4],
-    /// Unit lower factor of S by column (l[k][i], i > k), and 1/d.
-    l: [[f64; 6]; 6],
-    inv_d: [f64; 6],
+    /// S_vv⁻¹, X = S_vv⁻¹ S_vw, S_wv and T⁻¹.
+    svv_inv: Matrix3<f64>,
+    x: Matrix3<f64>,
+    swv: Matrix3<f64>,
+    t_inv: Matrix3<f64>,
+}
+
+/// Inverse of a symmetric positive-definite 3×3 matrix by its adjugate; None unless its leading
+/// principal minors are positive.
+#[inline]
+fn spd_inverse3(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
+    let (d, e, f) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
+    let c00 = d * f - e * e;
+    let c01 = c * e - b * f;
+    let c02 = b * e - c * d;
+    let det = a * c00 + b * c01 + c * c02;
+    if !(a > 0.0 && a * d - b * b > 0.0 && det > 0.0) {
+        return None;
+    }
+    let r = 1.0 / det;
+    let c11 = a * f - c * c;
+    let c12 = b * c - a * e;
+    let c22 = a * d - b * b;
+    Some(Matrix3::new(c00 * r, c01 * r, c02 * r, c01 * r, c11 * r, c12 * r, c02 * r, c12 * r, c22 * r))
 }
 
 /// Joint columns (6 + j) of leg s: γ_s is j = s, φ_hs is j = 2 + s.
 const LEG_JOINTS: [[usize; 2]; 2] = [[0, 2], [1, 3]];
 
-impl MassFactor {
-    /// None unless M̃ is positive definite.
-    pub fn new(m: &Mat10) -> Option<Self> {
-        let mut d_inv = [[0.0; 3]; 2];
+/// M̃ by its blocks, as the tree gives them: the body block A = [[J, [c]×], [[c]×ᵀ, m I]] (J the
+/// whole robot's rotational inertia about p_B, c its first moment Σ mᵢ rᵢ, m its mass), the
+/// body–joint block B (6×4, by joint column) and, per leg, the 2×2 (γ, φ_h) block; the legs'
+/// joints do not couple. The factor works on these directly; `to_matrix` gives the dense M̃.
+#[derive(Debug, Clone, Copy)]
+pub struct MassBlocks {
+    pub j: Matrix3<f64>,
+    pub c: Vector3<f64>,
+    pub m: f64,
+    pub b: [[f64; 6]; 4],
+    /// Per leg s: (M̃_γγ, M̃_γφ, M̃_φφ).
+    pub d: [[f64; 3]; 2],
+}
+
+impl MassBlocks {
+    /// Reads the blocks of a dense M̃ (its cross-leg joint entries are taken to be zero).
+    pub fn from_matrix(m: &Mat10) -> Self {
         let mut b = [[0.0; 6]; 4];
-        let mut w = [[0.0; 6]; 4];
         for j in 0..4 {
             for i in 0..6 {
                 b[j][i] = m[(i, 6 + j)];
             }
         }
+        let d = [0, 1].map(|s| {
+            let [g, p] = LEG_JOINTS[s];
+            [m[(6 + g, 6 + g)], m[(6 + g, 6 + p)], m[(6 + p, 6 + p)]]
+        });
+        MassBlocks { j: m.fixed_view::<3, 3>(0, 0).into_owned(), c: Vector3::new(m[(2, 4)], m[(0, 5)], m[(1, 3)]), m: m[(3, 3)], b, d }
+    }
+
+    /// The dense, symmetric M̃.
+    pub fn to_matrix(&self) -> Mat10 {
+        let mut m = Mat10::zeros();
+        let cx = hat(&self.c);
+        for i in 0..3 {
+            for k in 0..3 {
+                m[(i, k)] = self.j[(i, k)];
+                m[(i, 3 + k)] = cx[(i, k)];
+                m[(3 + k, i)] = cx[(i, k)];
+            }
+            m[(3 + i, 3 + i)] = self.m;
+        }
+        for j in 0..4 {
+            for i in 0..6 {
+                m[(i, 6 + j)] = self.b[j][i];
+                m[(6 + j, i)] = self.b[j][i];
+            }
+        }
         for (s, [g, p]) in LEG_JOINTS.iter().copied().enumerate() {
-            let (a, c, d) = (m[(6 + g, 6 + g)], m[(6 + g, 6 + p)], m[(6 + p, 6 + p)]);
+            let [dgg, dgp, dpp] = self.d[s];
+            m[(6 + g, 6 + g)] = dgg;
+            m[(6 + g, 6 + p)] = dgp;
+            m[(6 + p, 6 + g)] = dgp;
+            m[(6 + p, 6 + p)] = dpp;
+        }
+        m
+    }
+
+    /// Adds `v` to the diagonal entry of hip joint k (0..4, the order of u_joint): a servo's
+    /// implicit damping.
+    pub fn add_to_joint_diagonal(&mut self, k: usize, v: f64) {
+        self.d[k % 2][if k < 2 { 0 } else { 2 }] += v;
+    }
+}
+
+impl MassFactor {
+    /// None unless M̃ is positive definite.
+    pub fn new(m: &Mat10) -> Option<Self> {
+        Self::from_blocks(&MassBlocks::from_matrix(m))
+    }
+
+    /// As `new`, from the blocks.
+    pub fn from_blocks(mb: &MassBlocks) -> Option<Self> {
+        let mut d_inv = [[0.0; 3]; 2];
+        let b = mb.b;
+        let mut w = [[0.0; 6]; 4];
+        for (s, [g, p]) in LEG_JOINTS.iter().copied().enumerate() {
+            let [a, c, d] = mb.d[s];
             let det = a * d - c * c;
             if !(a > 0.0 && det > 0.0) {
                 return None;
@@ -162,38 +252,24 @@ impl MassFactor {
                 w[p][i] = dgp * b[g][i] + dpp * b[p][i];
             }
         }
-        // S by column, whole (fixed trip counts: the loops unroll and vectorise).
-        let mut sc = [[0.0; 6]; 6];
-        for k in 0..6 {
-            for i in 0..6 {
-                let mut v = m[(i, k)];
+        // S = A − B W by blocks, A = [[J, [c]×], [[c]×ᵀ, m I]] (the loops have fixed trip counts).
+        let cx = hat(&mb.c);
+        let mut sww = mb.j;
+        let mut swv = cx;
+        let mut svv = Matrix3::from_diagonal_element(mb.m);
+        for r in 0..3 {
+            for k in 0..3 {
                 for j in 0..4 {
-                    v -= b[j][i] * w[j][k];
-                }
-                sc[k][i] = v;
-            }
-        }
-        // Right-looking LDLᵀ on the columns of S.
-        let mut inv_d = [0.0; 6];
-        for k in 0..6 {
-            let d = sc[k][k];
-            if !(d > 0.0) {
-                return None;
-            }
-            let inv = 1.0 / d;
-            inv_d[k] = inv;
-            let col = sc[k];
-            for i in (k + 1)..6 {
-                sc[k][i] = col[i] * inv;
-            }
-            for j in (k + 1)..6 {
-                let f = sc[k][j];
-                for i in j..6 {
-                    sc[j][i] -= f * col[i];
+                    sww[(r, k)] -= b[j][r] * w[j][k];
+                    swv[(r, k)] -= b[j][r] * w[j][3 + k];
+                    svv[(r, k)] -= b[j][3 + r] * w[j][3 + k];
                 }
             }
         }
-        Some(MassFactor { d_inv, b, w, l: sc, inv_d })
+        let svv_inv = spd_inverse3(&svv)?;
+        let x = svv_inv * swv.transpose();
+        let t_inv = spd_inverse3(&(sww - swv * x))?;
+        Some(MassFactor { d_inv, b, w, svv_inv, x, swv, t_inv })
     }
 
     /// M̃⁻¹ [b₁ … b_K] for K right-hand sides at once.
@@ -208,31 +284,21 @@ impl MassFactor {
                 y[g] = dgg * r[6 + g] + dgp * r[6 + p];
                 y[p] = dgp * r[6 + g] + dpp * r[6 + p];
             }
-            // S z_a = r_a − B y_d: L, diag(d), Lᵀ.
-            let mut z = [0.0; 6];
+            // S z = r_a − B y_d, by the two 3×3 blocks.
+            let mut ra = [0.0; 6];
             for i in 0..6 {
                 let mut v = r[i];
                 for j in 0..4 {
                     v -= self.b[j][i] * y[j];
                 }
-                z[i] = v;
+                ra[i] = v;
             }
-            for k in 0..6 {
-                let zk = z[k];
-                for i in (k + 1)..6 {
-                    z[i] -= self.l[k][i] * zk;
-                }
-            }
-            for k in 0..6 {
-                z[k] *= self.inv_d[k];
-            }
-            for i in (0..6).rev() {
-                let mut v = z[i];
-                for q in (i + 1)..6 {
-                    v -= self.l[i][q] * z[q];
-                }
-                z[i] = v;
-            }
+            let rw = Vector3::new(ra[0], ra[1], ra[2]);
+            let rv = Vector3::new(ra[3], ra[4], ra[5]);
+            let yv = self.svv_inv * rv;
+            let zw = self.t_inv * (rw - self.swv * yv);
+            let zv = yv - self.x * zw;
+            let z = [zw.x, zw.y, zw.z, zv.x, zv.y, zv.z];
             // z_d = y_d − W z_a.
             let o = &mut out[c];
             o[..6].copy_from_slice(&z);
@@ -259,7 +325,7 @@ impl MassFactor {
 #[derive(Debug, Clone)]
 pub struct Prepared {
     pub frame: Frame,
-    pub mass: Mat10,
+    pub mass: MassBlocks,
     pub chol: MassFactor,
     pub bias: Vec10,
 }
@@ -296,8 +362,8 @@ impl Model {
     /// Kinematics, M̃ (factorised) and h̃ at x.
     pub fn prepare(&self, x: &State) -> Result<Prepared> {
         let frame = self.frame(x);
-        let mass = self.mass_matrix_body(&frame);
-        let chol = MassFactor::new(&mass).ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
+        let mass = self.mass_blocks(&frame);
+        let chol = MassFactor::from_blocks(&mass).ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
         let bias = self.bias_body(x, &frame);
         Ok(Prepared { frame, mass, chol, bias })
     }
@@ -305,16 +371,23 @@ impl Model {
     /// As `prepare`, writing into an existing value (the step loop keeps two and swaps them).
     pub fn prepare_into(&self, x: &State, out: &mut Prepared) -> Result<()> {
         out.frame = self.frame(x);
-        out.mass = self.mass_matrix_body(&out.frame);
-        out.chol = MassFactor::new(&out.mass).ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
+        out.mass = self.mass_blocks(&out.frame);
+        out.chol = MassFactor::from_blocks(&out.mass).ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
         out.bias = self.bias_body(x, &out.frame);
         Ok(())
     }
 
     /// M̃ (10×10) in body coordinates, by the composite-rigid-body rule.
     pub fn mass_matrix_body(&self, fr: &Frame) -> Mat10 {
+        self.mass_blocks(fr).to_matrix()
+    }
+
+    /// The blocks of M̃ (composite-rigid-body rule): the subtree of each joint moving with unit
+    /// joint rate gives that joint's column.
+    pub fn mass_blocks(&self, fr: &Frame) -> MassBlocks {
         let p = &self.params;
-        let mut m = Mat10::zeros();
+        let mut b = [[0.0; 6]; 4];
+        let mut d = [[0.0; 3]; 2];
         let mut total = Composite::point(p.m_b, &Vector3::zeros(), &p.i_b);
         for s in [LEFT, RIGHT] {
             let leg = &fr.kin.legs[s];
@@ -326,32 +399,16 @@ impl Model {
             let (wp, vp) = (leg.z_h, leg.r_h.cross(&leg.z_h));
             let (tg, fg) = pelvis.momentum(&wg, &vg);
             let (tp, fp) = knee.momentum(&wp, &vp);
-            let (ig, ip) = (6 + s, 8 + s);
+            let [g, ph] = LEG_JOINTS[s];
             for k in 0..3 {
-                m[(k, ig)] = tg[k];
-                m[(3 + k, ig)] = fg[k];
-                m[(k, ip)] = tp[k];
-                m[(3 + k, ip)] = fp[k];
+                b[g][k] = tg[k];
+                b[g][3 + k] = fg[k];
+                b[ph][k] = tp[k];
+                b[ph][3 + k] = fp[k];
             }
-            m[(ig, ig)] = wg.dot(&tg) + vg.dot(&fg);
-            m[(ig, ip)] = wg.dot(&tp) + vg.dot(&fp);
-            m[(ip, ip)] = wp.dot(&tp) + vp.dot(&fp);
+            d[s] = [wg.dot(&tg) + vg.dot(&fg), wg.dot(&tp) + vg.dot(&fp), wp.dot(&tp) + vp.dot(&fp)];
         }
-        let hx = hat(&total.h);
-        for i in 0..3 {
-            for j in 0..3 {
-                m[(i, j)] = total.j[(i, j)];
-                m[(i, 3 + j)] = hx[(i, j)];
-            }
-            m[(3 + i, 3 + i)] = total.m;
-        }
-        // Fill the lower triangle from the upper.
-        for i in 0..10 {
-            for j in (i + 1)..10 {
-                m[(j, i)] = m[(i, j)];
-            }
-        }
-        m
+        MassBlocks { j: total.j, c: total.h, m: total.m, b, d }
     }
 
     /// h̃ (10) in body coordinates: velocity-product and gravity terms (Kane / Euler–Poincaré).
@@ -363,18 +420,20 @@ impl Model {
         // Body: gyroscopic moment and weight.
         let mut tau = w.cross(&(p.i_b * w));
         let mut force = -g_b * p.m_b;
+        // ω × (ω × r) = ω (ω·r) − r |ω|².
+        let w2 = w.norm_squared();
         for s in [LEFT, RIGHT] {
             let leg = &fr.kin.legs[s];
             let gd = x.qd[GAMMA[s]];
             let pd = x.qd[PHI_H[s]];
             // Outward pass: angular velocities and bias accelerations (a = 0 input).
-            let w_h = w + Vector3::x() * gd;
-            let al_h = w.cross(&Vector3::x()) * gd;
+            let w_h = Vector3::new(w.x + gd, w.y, w.z);
+            let al_h = Vector3::new(0.0, w.z * gd, -w.y * gd); // ω × e_x γ̇
             let w_k = w_h + leg.z_h * pd;
             let al_k = al_h + w_h.cross(&leg.z_h) * pd;
             let d1 = leg.r_h - leg.r_p;
             let d2 = leg.r_k - leg.r_h;
-            let a_p = w.cross(&w.cross(&leg.r_p));
+            let a_p = w * w.dot(&leg.r_p) - leg.r_p * w2;
             let a_h = a_p + al_h.cross(&d1) + w_h.cross(&w_h.cross(&d1));
             let a_k = a_h + al_k.cross(&d2) + w_k.cross(&w_k.cross(&d2));
             // Wrenches at the CoMs (inertial bias minus weight).
@@ -383,11 +442,13 @@ impl Model {
             let f_k = (a_k - g_b) * p.m_k;
             let n_k = fr.i_k[s] * al_k + w_k.cross(&(fr.i_k[s] * w_k));
             // Inward pass: joint rows are the axis components of the subtree's moment.
-            h[8 + s] = leg.z_h.dot(&(n_k + d2.cross(&f_k)));
-            let m_about_p = n_h + n_k + d1.cross(&f_h) + (leg.r_k - leg.r_p).cross(&f_k);
+            let m_about_h = n_k + d2.cross(&f_k);
+            h[8 + s] = leg.z_h.dot(&m_about_h);
+            let f_leg = f_h + f_k;
+            let m_about_p = m_about_h + n_h + d1.cross(&f_leg);
             h[6 + s] = m_about_p.x;
-            tau += n_h + n_k + leg.r_h.cross(&f_h) + leg.r_k.cross(&f_k);
-            force += f_h + f_k;
+            tau += m_about_p + leg.r_p.cross(&f_leg);
+            force += f_leg;
         }
         for k in 0..3 {
             h[k] = tau[k];
@@ -432,8 +493,8 @@ impl Model {
     }
 
     /// Solves M̃ ã = rhs and maps ã to a (p̈_B = R_B a_B). Knee rows are set by the caller.
-    fn solve_body(&self, x: &State, m: &Mat10, rhs: &Vec10) -> Result<Vec12> {
-        let chol = MassFactor::new(m)
+    fn solve_body(&self, x: &State, m: &MassBlocks, rhs: &Vec10) -> Result<Vec12> {
+        let chol = MassFactor::from_blocks(m)
             .ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
         let ab = chol.solve(rhs);
         Ok(self.body_to_world_accel(x, &ab))
@@ -466,7 +527,7 @@ impl Model {
             Some(g) => *g,
             None => self.ground_forces_at(x, &fr),
         };
-        let m = self.mass_matrix_body(&fr);
+        let m = self.mass_blocks(&fr);
         let rhs = self.input_forces_body(x, &fr, u, &gf, pushes) - self.bias_body(x, &fr);
         let mut a = self.solve_body(x, &m, &rhs)?;
         a[10] = u.joint[4];

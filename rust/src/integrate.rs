@@ -315,7 +315,7 @@ fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, ser
             let c = sv.kp[k] * h + sv.kd[k];
             let s0 = -sv.kp[k] * (x.q[k] + h * x.qd[k] - sv.q_ref[k]) - sv.kd[k] * (x.qd[k] - sv.qd_ref[k]);
             if k < 4 {
-                mass[(6 + k, 6 + k)] += c * h;
+                mass.add_to_joint_diagonal(k, c * h);
                 u.joint[k] += s0;
             } else {
                 knee_acc[k - 4] = (u.joint[k] + s0) / (1.0 + c * h);
@@ -326,7 +326,7 @@ fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, ser
     let chol = match servo {
         None => &prep.chol,
         Some(_) => {
-            servo_chol = MassFactor::new(&mass).ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
+            servo_chol = MassFactor::from_blocks(&mass).ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
             &servo_chol
         }
     };

@@ -67,10 +67,6 @@ impl Geometry {
 /// One leg's frames and points, body coordinates relative to p_B.
 #[derive(Debug, Clone, Copy)]
 pub struct Leg {
-    /// Pelvis frame rotation relative to the body, Rx(γ_h).
-    pub rot_pelvis: Matrix3<f64>,
-    /// Thigh frame rotation relative to the body, Rx(γ_h) Ry(φ_h).
-    pub rot_thigh: Matrix3<f64>,
     /// Frontal hip joint (on the pelvis axis e_x).
     pub r_p: Vector3<f64>,
     /// Sagittal hip joint = hip mass.
@@ -122,23 +118,22 @@ impl Kinematics {
         let leg = |s: usize| {
             let (sg, cg) = libm::sincos(x.q[GAMMA[s]]);
             let (sp, cp) = libm::sincos(x.q[PHI_H[s]]);
-            // Rx(γ) and Rx(γ) Ry(φ_h) written out (their zeros are known).
-            let rot_pelvis = Matrix3::new(1.0, 0.0, 0.0, 0.0, cg, -sg, 0.0, sg, cg);
-            let rot_thigh = Matrix3::new(cp, 0.0, sp, sg * sp, cg, -sg * cp, -cg * sp, sg, cg * cp);
+            // Columns of Rx(γ) (pelvis frame) and Rx(γ) Ry(φ_h) (thigh frame), written out.
+            let (py, pz) = (Vector3::new(0.0, cg, sg), Vector3::new(0.0, -sg, cg));
+            let (tx, ty, tz) = (Vector3::new(cp, sg * sp, -cg * sp), py, Vector3::new(sp, -sg * cp, cg * cp));
             let r_p = geo.l1[s];
-            let r_h = r_p + rot_pelvis * geo.l2[s];
-            let r_k = r_h + rot_thigh * geo.l3[s];
+            let l2 = &geo.l2[s];
+            let r_h = r_p + Vector3::new(l2.x, 0.0, 0.0) + py * l2.y + pz * l2.z;
+            let l3 = &geo.l3[s];
+            let r_k = r_h + tx * l3.x + ty * l3.y + tz * l3.z;
             let (l4, dl4) = geo.l4(x.q[PHI_K[s]]);
             // l4 and its derivative lie in the thigh's x–z plane.
-            let (tx, tz) = (rot_thigh.column(0).into_owned(), rot_thigh.column(2).into_owned());
             Leg {
-                rot_pelvis,
-                rot_thigh,
                 r_p,
                 r_h,
                 r_k,
                 r_f: r_k + tx * l4.x + tz * l4.z,
-                z_h: Vector3::new(0.0, cg, sg),
+                z_h: py,
                 dr_f_dphik: tx * dl4.x + tz * dl4.z,
                 cs_gamma: (cg, sg),
                 cs_phi: (cp, sp),
