@@ -68,6 +68,19 @@ fn main() {
         "forward_flight" => (0..n).for_each(|_| {
             black_box(model.forward(black_box(&flight), &u, None, &[]).unwrap());
         }),
+        "forward_given_ground" => {
+            let g = [Vector3::zeros(); 2];
+            (0..n).for_each(|_| {
+                black_box(model.forward(black_box(&flight), &u, Some(&g), &[]).unwrap());
+            })
+        }
+        "forward_no_inputs" => {
+            let g = [Vector3::zeros(); 2];
+            let u0 = Inputs::default();
+            (0..n).for_each(|_| {
+                black_box(model.forward(black_box(&flight), &u0, Some(&g), &[]).unwrap());
+            })
+        }
         "forward_standing" => (0..n).for_each(|_| {
             black_box(model.forward(black_box(&stand), &u, None, &[]).unwrap());
         }),

@@ -108,8 +108,24 @@ pub fn implicit_contact(
     u_free: &ContactVec,
     h: f64,
 ) -> (ContactVec, usize) {
+    // One instance per number of feet: with the row count a constant the small dense loops
+    // unroll (single support is most of a walk).
+    match feet.len() {
+        0 => implicit_contact_feet::<0>(p, feet, g, u_free, h),
+        1 => implicit_contact_feet::<1>(p, feet, g, u_free, h),
+        _ => implicit_contact_feet::<2>(p, &feet[..2], g, u_free, h),
+    }
+}
+
+fn implicit_contact_feet<const FEET: usize>(
+    p: &Params,
+    feet: &[ActiveFoot],
+    g: &ContactMat,
+    u_free: &ContactVec,
+    h: f64,
+) -> (ContactVec, usize) {
     const MAX_ITER: usize = 30;
-    let n = 3 * feet.len();
+    let n = 3 * FEET;
     let eps = p.friction_eps;
     let mut lam = ContactVec::zeros();
     let mut pieces = [Piece::Compress; MAX_ROWS];
@@ -161,7 +177,7 @@ pub fn implicit_contact(
             sys[i][3 * (i / 3)] += coupling;
             rhs[i] = c - a * u_free[i];
         }
-        if !solve_small(&mut sys, &mut rhs, n) {
+        if !solve_small::<FEET>(&mut sys, &mut rhs) {
             return (lam, MAX_ITER + 1);
         }
         let new_lam = ContactVec::from(rhs);
@@ -202,9 +218,10 @@ pub fn implicit_contact(
     }
 }
 
-/// Solves the leading n×n block of `a` x = b in place (b becomes x), Gaussian elimination with
-/// partial pivoting; false if singular. n ≤ 6: sized for the contact rows, no allocation.
-fn solve_small(a: &mut [[f64; MAX_ROWS]; MAX_ROWS], b: &mut [f64; MAX_ROWS], n: usize) -> bool {
+/// Solves the leading n×n block (n = 3 FEET) of `a` x = b in place (b becomes x), Gaussian
+/// elimination with partial pivoting; false if singular. Sized for the contact rows, no allocation.
+fn solve_small<const FEET: usize>(a: &mut [[f64; MAX_ROWS]; MAX_ROWS], b: &mut [f64; MAX_ROWS]) -> bool {
+    let n = 3 * FEET;
     for col in 0..n {
         let piv = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs())).unwrap_or(col);
         if !(a[piv][col].abs() > 1e-300) {

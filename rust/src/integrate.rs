@@ -141,10 +141,18 @@ fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -
 
 /// M̃⁻¹ Aᵀ (one column per active row) and the Delassus matrix G = A M̃⁻¹ Aᵀ.
 fn delassus(chol: &MassFactor, rows: &ContactRows) -> ([Vec10; MAX_ROWS], ContactMat) {
-    let n = 3 * rows.n_feet;
+    // One instance per number of feet, so the loops have constant bounds and unroll.
+    match rows.n_feet {
+        1 => delassus_feet::<1>(chol, rows),
+        _ => delassus_feet::<2>(chol, rows),
+    }
+}
+
+fn delassus_feet<const FEET: usize>(chol: &MassFactor, rows: &ContactRows) -> ([Vec10; MAX_ROWS], ContactMat) {
+    let n = 3 * FEET;
     let mut minv_at = [Vec10::zeros(); MAX_ROWS];
     // Three right-hand sides per foot, solved together.
-    for k in 0..rows.n_feet {
+    for k in 0..FEET {
         let cols = chol.solve_many(&[rows.a[3 * k], rows.a[3 * k + 1], rows.a[3 * k + 2]]);
         for j in 0..3 {
             minv_at[3 * k + j] = Vec10::from(cols[j]);
@@ -305,27 +313,25 @@ pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
 
 fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
     let fr = &prep.frame;
-    let mut mass = prep.mass;
     let mut u = *u;
     let mut knee_acc = [u.joint[4], u.joint[5]];
-    if let Some(sv) = servo {
-        // Implicit servo: with q⁺ = q + h q̇⁺, q̇⁺ = q̇ + h a the servo output is
-        // s0 − c h a, c = kp h + kd; the −c h a part moves into the mass matrix diagonal.
-        for k in 0..6 {
-            let c = sv.kp[k] * h + sv.kd[k];
-            let s0 = -sv.kp[k] * (x.q[k] + h * x.qd[k] - sv.q_ref[k]) - sv.kd[k] * (x.qd[k] - sv.qd_ref[k]);
-            if k < 4 {
-                mass.add_to_joint_diagonal(k, c * h);
-                u.joint[k] += s0;
-            } else {
-                knee_acc[k - 4] = (u.joint[k] + s0) / (1.0 + c * h);
-            }
-        }
-    }
     let servo_chol;
     let chol = match servo {
         None => &prep.chol,
-        Some(_) => {
+        Some(sv) => {
+            // Implicit servo: with q⁺ = q + h q̇⁺, q̇⁺ = q̇ + h a the servo output is
+            // s0 − c h a, c = kp h + kd; the −c h a part moves into the mass matrix diagonal.
+            let mut mass = prep.mass;
+            for k in 0..6 {
+                let c = sv.kp[k] * h + sv.kd[k];
+                let s0 = -sv.kp[k] * (x.q[k] + h * x.qd[k] - sv.q_ref[k]) - sv.kd[k] * (x.qd[k] - sv.qd_ref[k]);
+                if k < 4 {
+                    mass.add_to_joint_diagonal(k, c * h);
+                    u.joint[k] += s0;
+                } else {
+                    knee_acc[k - 4] = (u.joint[k] + s0) / (1.0 + c * h);
+                }
+            }
             servo_chol = MassFactor::from_blocks(&mass).ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
             &servo_chol
         }
