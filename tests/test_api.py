@@ -511,7 +511,7 @@ def test_same_call_twice_is_bit_identical(model: hr.HarpyModel, name: str) -> No
     assert _bytes(call(other, xs, uj, ut, ug)) == first
 
 
-@pytest.mark.parametrize(("method", "dt"), [("rk4", 1e-4), ("semi_implicit", 1e-3)])
+@pytest.mark.parametrize(("method", "dt"), [("rk4", 1e-4), ("semi_implicit", 1e-3), ("verlet", 1e-3)])
 def test_simulate_twice_is_bit_identical(model: hr.HarpyModel, standing: np.ndarray, method: str, dt: float) -> None:
     x0 = standing.copy()
     x0[hr.state.slice_of("v_B")] = [0.2, 0.05, -0.1]
@@ -543,7 +543,7 @@ def test_step_n_equals_n_single_steps_and_simulate(model: hr.HarpyModel, standin
     batch = b.step(uj, ut, n=150)  # n > 64: the GIL-released path
     assert_same(singles[-1], batch)
     assert a.t == b.t == pytest.approx(150 * dt, abs=1e-15)
-    traj = model.simulate(standing, 150 * dt, dt, u_joint=uj, u_thrust=ut, method="semi_implicit")
+    traj = model.simulate(standing, 150 * dt, dt, u_joint=uj, u_thrust=ut, method="verlet")
     assert traj.status == "ok" and len(traj) == 151
     for k in (1, 10, 100, 150):
         assert_same(singles[k - 1], traj.x[k])
@@ -556,7 +556,7 @@ def test_step_n_equals_n_single_steps_and_simulate(model: hr.HarpyModel, standin
 
 def test_step_returns_copies_and_the_state(params: hr.Params, standing: np.ndarray) -> None:
     sim = hr.Simulator(params, standing, 1e-3)
-    assert sim.method == "semi_implicit" and sim.dt == 1e-3 and sim.t == 0.0 and sim.status == "ok"
+    assert sim.method == "verlet" and sim.dt == 1e-3 and sim.t == 0.0 and sim.status == "ok"
     assert_same(sim.x, standing)
     x1 = sim.step()
     keep = x1.copy()

@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from typing_extensions import Self, disjoint_base
 
 _F64 = NDArray[np.float64]
-_Method = Literal["rk4", "semi_implicit"]
+_Method = Literal["rk4", "semi_implicit", "verlet"]
 _Status = Literal["ok", "diverged", "step_too_large", "fallen", "interrupted"]
 
 __all__ = [
@@ -332,7 +332,7 @@ class HarpyModel:
     ) -> Trajectory:
         """Open-loop simulation from ``x0`` (30,) for ``duration`` s with step ``dt`` s.
         ``u_joint``/``u_thrust``: None (zeros), one (6,) vector held, or one row per step
-        (n_steps, 6). ``method`` "rk4" or "semi_implicit". The GIL is released; Ctrl-C stops
+        (n_steps, 6). ``method`` "rk4", "semi_implicit" or "verlet". The GIL is released; Ctrl-C stops
         the run with KeyboardInterrupt. A blow-up ends the trajectory with a status (never
         raises)."""
 
@@ -371,9 +371,10 @@ class Simulator:
     """A stepping simulator for a controller written in Python. Each ``step`` call converts its
     inputs once and advances the state in the core."""
 
-    def __new__(cls, params: Params, x0: ArrayLike, dt: float, method: _Method = "semi_implicit", terrain: Terrain | None = None) -> Simulator:
-        """``x0`` (30,); ``dt`` s; ``method`` default "semi_implicit" (stable on the stiff friction
-        at 1 ms steps)."""
+    def __new__(cls, params: Params, x0: ArrayLike, dt: float, method: _Method = "verlet", terrain: Terrain | None = None) -> Simulator:
+        """``x0`` (30,); ``dt`` s; ``method`` default "verlet" (Störmer–Verlet with implicit
+        contact: second order, stable on the stiff friction at 1 ms steps; what `simulate_walk`
+        uses), or "semi_implicit" (first order, ≈ 1.3× cheaper) or "rk4"."""
     def step(self, u_joint: ArrayLike | None = None, u_thrust: ArrayLike | None = None, n: int = 1, pushes: list[Push] | tuple[Push, ...] | None = None) -> _F64:
         """Advances ``n`` steps with ``u_joint`` (6,) and ``u_thrust`` (6,) held (None: zeros) and
         returns the new state (30,), a copy. On a blow-up the state stays at the last good one

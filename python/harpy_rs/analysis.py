@@ -90,7 +90,7 @@ def limit_cycle(
     continuation: Sequence[ControllerConfig | Mapping[str, Any]] = (),
     x0: ArrayLike | None = None,
     dt: float = 1e-3,
-    method: str = "semi_implicit",
+    method: str = "verlet",
 ) -> LimitCycle:
     """Certifies the walk's limit cycle: fixed point of the return map and Floquet multipliers.
 

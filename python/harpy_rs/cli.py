@@ -169,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--thrust-fraction", type=float, default=None, help="vertical thrust / weight (default 0.3)")
     w.add_argument("--config", help="TOML file of controller settings (a [controller] table or top-level keys)")
     w.add_argument("--dt", type=float, default=1e-3, help="integrator step, s (default 1e-3)")
-    w.add_argument("--method", default="semi_implicit", choices=["semi_implicit", "rk4"])
+    w.add_argument("--method", default="verlet", choices=["verlet", "semi_implicit", "rk4"])
     w.add_argument("--drop", type=float, default=0.02, help="start height of the soles above the ground, m (default 0.02)")
     w.add_argument("--push", action="append", default=[], metavar="FX,FY,FZ,T0,DUR", help="a push on the body CoM (repeatable)")
     w.add_argument("--out", default="harpy_out", help="output directory (default harpy_out)")

@@ -301,7 +301,7 @@ def simulate_walk(
     x0: ArrayLike | None = None,
     *,
     dt: float = 1e-3,
-    method: str = "semi_implicit",
+    method: str = "verlet",
     record_every: int = 1,
     drop_height: float = 0.02,
     terrain: _core.Terrain | None = None,
@@ -313,7 +313,9 @@ def simulate_walk(
     By default the robot starts in its balanced standing pose `drop_height` (2 cm) above the
     ground, at rest, and walks at `speed` (default 0.3 m/s) with vertical thrust equal to
     `thrust_fraction` (default 0.3) of its weight. `speed` and `thrust_fraction` override the
-    same fields of `config`. Integrator step `dt` (default 1 ms, semi-implicit contact); the
+    same fields of `config`. Integrator step `dt` (default 1 ms) and `method`: "verlet" (default:
+    Störmer–Verlet with implicit contact, second order), "semi_implicit" (symplectic Euler, first
+    order, ≈ 1.3× faster) or "rk4" (explicit; refused on the stiff friction at 1 ms); the
     controller runs at config.control_dt. A fall or a blow-up ends the run with
     ``status`` "fallen" / "diverged"; it does not raise. Releases the GIL; Ctrl-C stops it.
     ``progress=True`` shows a tqdm bar in simulated seconds; a callable is called with the
@@ -428,7 +430,7 @@ def simulate_batch(
             x0 = _core.standing_state(p, clearance=float(r.get("drop_height", 0.02)), terrain=terrain)
         pushes = list(r.get("pushes", ()))
         settings = {"duration": float(r.get("duration", 10.0)), "dt": float(r.get("dt", 1e-3)),
-                    "method": r.get("method", "semi_implicit"), "settle": float(r.get("settle", 5.0)),
+                    "method": r.get("method", "verlet"), "settle": float(r.get("settle", 5.0)),
                     "record_every": int(record_every) if records else 0}
         specs.append({"params": p, "x0": x0, "config": cfg, "pushes": pushes, "terrain": terrain, **settings})
         settings["pushes"] = [{"force": pu.force.tolist(), "point": pu.point.tolist(), "t0": pu.t0, "duration": pu.duration} for pu in pushes]

@@ -5,7 +5,7 @@
 //!
 //! Per call = (total − total at N = 0) / N; run natively it prints the wall-clock time per call.
 //! Pieces: frame, mass_blocks, bias, factor_solve, forward_flight, forward_standing, prepare,
-//! semi_implicit_step, walk_tick.
+//! semi_implicit_step, walk_tick (the default Verlet), walk_tick_semi_implicit.
 use harpy_rs::control::ControllerConfig;
 use harpy_rs::pose::{URDF_ZERO_KNEE, standing_state};
 use harpy_rs::sim::ClosedLoop;
@@ -93,9 +93,10 @@ fn main() {
                 black_box(st.step(&model, black_box(&stand), &u, &[]).unwrap());
             })
         }
-        "walk_tick" => {
+        "walk_tick" | "walk_tick_semi_implicit" => {
+            let method = if piece == "walk_tick" { Method::Verlet } else { Method::SemiImplicit };
             let x0 = standing_state(&model, URDF_ZERO_KNEE, 0.02).unwrap();
-            let mut lp = ClosedLoop::new(&model, &x0, &ControllerConfig::default(), 1e-3, Method::SemiImplicit).unwrap();
+            let mut lp = ClosedLoop::new(&model, &x0, &ControllerConfig::default(), 1e-3, method).unwrap();
             for _ in 0..3000 {
                 lp.tick(&[], &mut |_, _| {}).unwrap();
             }

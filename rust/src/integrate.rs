@@ -9,13 +9,19 @@
 //!   its damper and the Stribeck friction implicit. First order, stable at 1 ms steps on the
 //!   stiff friction; R_B ← R_B exp(dt [ω⁺]×).
 //!
+//! * `Verlet`: Störmer–Verlet (kick–drift–kick) with the same implicit contact in each half
+//!   kick: second order in the position forces, one factorisation per step, about 1.3× the
+//!   cost of `SemiImplicit`; the closed loop's default (its limit cycle at 1 ms within 1e-3 of a
+//!   0.05 ms run, against 1.6e-2 for `SemiImplicit`).
+//!
 //! docs/model.md gives the measurements behind the choice (convergence orders, foot slip,
 //! accuracy against fine-step runs).
 
 use crate::dynamics::{BodyForce, Inputs, MassFactor, Model, Prepared, Servo, Vec10};
 use crate::error::{HarpyError, Result};
 use crate::ground::{self, ActiveFoot, ContactMat, ContactVec, MAX_ROWS};
-use crate::kinematics::{Chain, LEFT, RIGHT, generalized_force, point_velocity_body};
+use crate::kinematics::{Chain, Kinematics, LEFT, RIGHT, generalized_force, point_velocity_body};
+use crate::record::interpolate;
 use crate::so3;
 use crate::state::{PHI_K, State};
 use nalgebra::Vector3;
@@ -24,16 +30,18 @@ use nalgebra::Vector3;
 pub enum Method {
     Rk4,
     SemiImplicit,
+    Verlet,
 }
 
 impl Method {
-    pub const NAMES: [&'static str; 2] = ["rk4", "semi_implicit"];
+    pub const NAMES: [&'static str; 3] = ["rk4", "semi_implicit", "verlet"];
 
     pub fn parse(name: &str) -> Result<Self> {
         match name {
             "rk4" => Ok(Method::Rk4),
             "semi_implicit" => Ok(Method::SemiImplicit),
-            other => Err(HarpyError::input("method", "\"rk4\" or \"semi_implicit\"", format!("{other:?}"))),
+            "verlet" => Ok(Method::Verlet),
+            other => Err(HarpyError::input("method", "\"rk4\", \"semi_implicit\" or \"verlet\"", format!("{other:?}"))),
         }
     }
 
@@ -41,6 +49,7 @@ impl Method {
         match self {
             Method::Rk4 => "rk4",
             Method::SemiImplicit => "semi_implicit",
+            Method::Verlet => "verlet",
         }
     }
 }
@@ -108,7 +117,19 @@ struct ContactRows {
     feet: [ActiveFoot; 2],
 }
 
-fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -> ContactRows {
+/// Which feet may be contact rows in a step: by the gap (`Auto`), or forced around a located
+/// touchdown (sim.rs): `On` from the step's start even at a gap ≥ 0 (spring clamped at 0), `Off`
+/// in the part of a step before the crossing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FootContact {
+    Auto,
+    On,
+    Off,
+}
+
+pub const AUTO_CONTACT: [FootContact; 2] = [FootContact::Auto; 2];
+
+fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics, touching: [FootContact; 2]) -> ContactRows {
     let p = &model.params;
     let mut rows = ContactRows {
         n_feet: 0,
@@ -121,7 +142,12 @@ fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -
     for s in [LEFT, RIGHT] {
         let (pf, vf) = model.foot_state(x, kin, s);
         let (d, pl) = ground::penetration(&model.terrain, &pf);
-        if d >= 0.0 {
+        let active = match touching[s] {
+            FootContact::Auto => d < 0.0,
+            FootContact::On => true,
+            FootContact::Off => false,
+        };
+        if !active {
             continue;
         }
         let k = rows.n_feet;
@@ -131,7 +157,7 @@ fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -
             rows.a[3 * k + j] = generalized_force(kin, Chain::Thigh(s), &kin.legs[s].r_f, &(rt * dir));
         }
         rows.feet[k] = ActiveFoot {
-            spring: -p.k_gp * d,
+            spring: (-p.k_gp * d).max(0.0),
             mu: [ground::stribeck_mu(p, pl.t1.dot(&vf)), ground::stribeck_mu(p, pl.t2.dot(&vf))],
         };
         rows.n_feet += 1;
@@ -197,9 +223,11 @@ impl Stepper {
                 check_state(&out.0)?;
                 Ok(out)
             }
-            Method::SemiImplicit => {
-                let prep = model.prepare(x).map_err(|e| StepFailure::Diverged(e.to_string()))?;
-                self.step_prepared(model, x, &prep, u, servo, ext)
+            Method::SemiImplicit | Method::Verlet => {
+                let mut a = model.prepare(x).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+                let mut b = a.clone();
+                let (x1, info, _, _) = self.step_located(model, x, &mut a, &mut b, u, servo, ext, false)?;
+                Ok((x1, info))
             }
         }
     }
@@ -207,13 +235,102 @@ impl Stepper {
     /// As `step_with_servo`, reusing kinematics and mass matrix already computed at x (the
     /// closed loop shares them with the controller). RK4 uses them for its first stage only.
     pub fn step_prepared(&self, model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
+        self.step_touching(model, x, prep, u, servo, ext, AUTO_CONTACT)
+    }
+
+    /// As `step_prepared`, with the feet flagged in `touching` treated as in contact from the
+    /// start of the step (the semi-implicit contact rows; RK4's explicit law needs no flag).
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_touching(&self, model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], touching: [FootContact; 2]) -> std::result::Result<(State, StepInfo), StepFailure> {
         let out = match self.method {
             Method::Rk4 => rk4_step(model, x, u, servo, ext, self.dt),
-            Method::SemiImplicit => semi_implicit_step(model, x, prep, u, servo, ext, self.dt),
+            Method::SemiImplicit => semi_implicit_step(model, x, prep, u, servo, ext, self.dt, touching),
+            Method::Verlet => {
+                let mut scratch = prep.clone();
+                verlet_step(model, x, prep, u, servo, ext, self.dt, touching, &mut scratch)
+            }
         }?;
         check_state(&out.0)?;
         Ok(out)
     }
+
+    /// As `step_touching`; with `prepare_result`, `next` is left prepared at the result
+    /// (Verlet's second kick factorises M̃ there anyway), else it is scratch.
+    #[allow(clippy::too_many_arguments)]
+    fn step_into(&self, model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], touching: [FootContact; 2], next: &mut Prepared, prepare_result: bool) -> std::result::Result<(State, StepInfo), StepFailure> {
+        let out = match self.method {
+            Method::Verlet => verlet_step(model, x, prep, u, servo, ext, self.dt, touching, next),
+            _ => self.step_touching(model, x, prep, u, servo, ext, touching),
+        }?;
+        check_state(&out.0)?;
+        if prepare_result && self.method != Method::Verlet {
+            model.prepare_into(&out.0, next).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+        }
+        Ok(out)
+    }
+
+    /// One step from x (`a` prepared at x) that locates a touchdown inside it. When a foot's
+    /// gap goes from > 0 to ≤ 0 over the step, the step is redone in two parts split at the
+    /// crossing (linear in the gap): before it without that foot, after it with the foot in
+    /// contact from the start. Unsplit, the contact damper (k_gd times an approach speed of
+    /// ≈ 0.2 m/s: about the robot's weight) would act from the next step on or, within Verlet's
+    /// second kick, on the velocities of the instant before contact: an error proportional to
+    /// the step at every touchdown. Returns the result, the ground forces applied (averaged over
+    /// the step), the landings (fraction of the step and state at the touchdown; a second foot
+    /// landing later in the same step by interpolation), and whether the preparation at the
+    /// result is in `b` (else in `a`). With `prepare_result` false that preparation is skipped
+    /// where the method does not make it anyway (then neither buffer holds it).
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_located(&self, model: &Model, x: &State, a: &mut Prepared, b: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], prepare_result: bool) -> std::result::Result<(State, StepInfo, [Option<Landing>; 2], bool), StepFailure> {
+        let h = self.dt;
+        let g0 = foot_gaps(model, x, &a.frame.kin);
+        let (x1, info) = self.step_into(model, x, a, u, servo, ext, AUTO_CONTACT, b, prepare_result)?;
+        let kin1 = if prepare_result || self.method == Method::Verlet { b.frame.kin } else { Kinematics::new(&model.geo, &x1) };
+        let g1 = foot_gaps(model, &x1, &kin1);
+        let crossing = [0, 1].map(|s| g0[s] > 0.0 && g1[s] <= 0.0);
+        let alpha = [0, 1].map(|s| if crossing[s] { g0[s] / (g0[s] - g1[s]) } else { f64::INFINITY });
+        let first = alpha[0].min(alpha[1]);
+        if !(first > 1e-9 && first < 1.0 - 1e-9) {
+            // No crossing, or one within round-off of an end of the step: no split.
+            let landings = [0, 1].map(|s| crossing[s].then(|| Landing { fraction: alpha[s], state: interpolate(x, &x1, alpha[s]) }));
+            return Ok((x1, info, landings, true));
+        }
+        let (h1, h2) = (first * h, (1.0 - first) * h);
+        let part = |dt: f64| Stepper { method: self.method, dt };
+        let landing = [0, 1].map(|s| crossing[s] && alpha[s] == first);
+        let before = landing.map(|l| if l { FootContact::Off } else { FootContact::Auto });
+        let after = landing.map(|l| if l { FootContact::On } else { FootContact::Auto });
+        let (xm, info1) = part(h1).step_into(model, x, a, u, servo, ext, before, b, true)?;
+        let gm = foot_gaps(model, &xm, &b.frame.kin);
+        // `a` (at x) is free now: it takes the second part's result.
+        let (x2, info2) = part(h2).step_into(model, &xm, b, u, servo, ext, after, a, prepare_result)?;
+        let kin2 = if prepare_result || self.method == Method::Verlet { a.frame.kin } else { Kinematics::new(&model.geo, &x2) };
+        let g2 = foot_gaps(model, &x2, &kin2);
+        let landings = [0, 1].map(|s| {
+            if landing[s] {
+                Some(Landing { fraction: first, state: xm })
+            } else if gm[s] > 0.0 && g2[s] <= 0.0 {
+                let a2 = gm[s] / (gm[s] - g2[s]);
+                Some(Landing { fraction: first + a2 * (1.0 - first), state: interpolate(&xm, &x2, a2) })
+            } else {
+                None
+            }
+        });
+        let ground = [0, 1].map(|s| (info1.ground[s] * h1 + info2.ground[s] * h2) / h);
+        Ok((x2, StepInfo { ground, contact_iterations: info1.contact_iterations + info2.contact_iterations }, landings, false))
+    }
+}
+
+/// A touchdown located inside a step: the fraction of the step before it and the state then.
+#[derive(Debug, Clone, Copy)]
+pub struct Landing {
+    pub fraction: f64,
+    pub state: State,
+}
+
+/// Signed distances of the feet to the terrain (negative: penetrating).
+pub fn foot_gaps(model: &Model, x: &State, kin: &Kinematics) -> [f64; 2] {
+    [0, 1].map(|s| ground::penetration(&model.terrain, &(x.p + x.r * kin.legs[s].r_f)).0)
 }
 
 type Chart = [f64; 24];
@@ -290,7 +407,7 @@ fn rk4_step(model: &Model, x0: &State, u: &Inputs, servo: Option<&Servo>, ext: &
 pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
     let p = &model.params;
     let fr = model.frame(x);
-    let rows = contact_rows(model, x, &fr.kin);
+    let rows = contact_rows(model, x, &fr.kin, AUTO_CONTACT);
     if rows.n_feet == 0 {
         return None;
     }
@@ -311,7 +428,51 @@ pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
     if lam_max > 0.0 { Some(2.785 / lam_max) } else { None }
 }
 
-fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64) -> std::result::Result<(State, StepInfo), StepFailure> {
+#[allow(clippy::too_many_arguments)]
+fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2]) -> std::result::Result<(State, StepInfo), StepFailure> {
+    let (xv, info) = kick(model, x, prep, u, servo, ext, h, touching)?;
+    Ok((drift(&xv, h), info))
+}
+
+/// Störmer–Verlet, kick–drift–kick, with the contact implicit in each half kick: v½ = v + h/2 a
+/// at (x, v); x⁺ = x + h v½; v⁺ = v½ + h/2 a at x⁺. Second order (symplectic for the position
+/// forces: gravity, ground spring), against the first order of `semi_implicit_step`; the
+/// contact's damper and friction stay implicit (first order) within each half kick. One factorisation per step: `next` is prepared at x⁺ for the second kick and left
+/// prepared at the result (h̃ recomputed with v⁺), which a caller stepping on reuses.
+#[allow(clippy::too_many_arguments)]
+fn verlet_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2], next: &mut Prepared) -> std::result::Result<(State, StepInfo), StepFailure> {
+    let (half, info1) = kick(model, x, prep, u, servo, ext, 0.5 * h, touching)?;
+    let xp = drift(&half, h);
+    // The second kick's velocity terms (h̃) at v⁺ ≈ 2 v½ − v (error O(h²)), not at v½ (O(h),
+    // which would leave the gyroscopic terms first order).
+    let mut xe = xp;
+    xe.w = half.w * 2.0 - x.w;
+    xe.pd = half.pd * 2.0 - x.pd;
+    for k in 0..6 {
+        xe.qd[k] = 2.0 * half.qd[k] - x.qd[k];
+    }
+    model.prepare_into(&xe, next).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+    let (x1, info2) = kick(model, &xp, next, u, servo, ext, 0.5 * h, touching)?;
+    next.bias = model.bias_body(&x1, &next.frame);
+    let ground = [0, 1].map(|s| (info1.ground[s] + info2.ground[s]) * 0.5);
+    Ok((x1, StepInfo { ground, contact_iterations: info1.contact_iterations + info2.contact_iterations }))
+}
+
+/// Positions advanced by h with the velocities of `xv`: R_B ← R_B exp(h [ω]×).
+fn drift(xv: &State, h: f64) -> State {
+    let mut x1 = *xv;
+    x1.r = so3::reorthonormalize(&(xv.r * so3::exp(&(xv.w * h))));
+    x1.p += xv.pd * h;
+    for k in 0..6 {
+        x1.q[k] += h * xv.qd[k];
+    }
+    x1
+}
+
+/// The velocity update of one semi-implicit step of length h: x with its velocities replaced by
+/// v⁺ = v + h a, the contact implicit in v⁺ (positions untouched).
+#[allow(clippy::too_many_arguments)]
+fn kick(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2]) -> std::result::Result<(State, StepInfo), StepFailure> {
     let fr = &prep.frame;
     let mut u = *u;
     let mut knee_acc = [u.joint[4], u.joint[5]];
@@ -341,7 +502,7 @@ fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, ser
     let mut acc = chol.solve(&rhs0);
     let knee_rate = [x.qd[PHI_K[0]] + h * knee_acc[0], x.qd[PHI_K[1]] + h * knee_acc[1]];
 
-    let rows = contact_rows(model, x, &fr.kin);
+    let rows = contact_rows(model, x, &fr.kin, touching);
     let mut info = StepInfo::default();
     if rows.n_feet > 0 {
         let (minv_at, g) = delassus(chol, &rows);
@@ -381,10 +542,5 @@ fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, ser
     }
     x1.qd[4] = knee_rate[0];
     x1.qd[5] = knee_rate[1];
-    x1.r = so3::reorthonormalize(&(x.r * so3::exp(&(x1.w * h))));
-    x1.p += x1.pd * h;
-    for k in 0..6 {
-        x1.q[k] += h * x1.qd[k];
-    }
     Ok((x1, info))
 }

@@ -3,7 +3,7 @@
 
 use crate::dynamics::{BodyForce, Inputs, Model};
 use crate::error::{HarpyError, Result};
-use crate::integrate::{Method, StepFailure, StepInfo, Stepper};
+use crate::integrate::{Method, StepFailure, StepInfo, Stepper, foot_gaps};
 use crate::state::{NX, State};
 use nalgebra::Vector3;
 
@@ -258,9 +258,8 @@ impl SimulatorCore {
 // ---- closed loop -----------------------------------------------------------------------------
 
 use crate::control::{Controller, ControllerConfig};
-use crate::ground;
 use crate::dynamics::Prepared;
-use crate::record::{SummaryAccumulator, Touchdown, WalkRecord, interpolate, reduced_state};
+use crate::record::{SummaryAccumulator, Touchdown, WalkRecord, reduced_state};
 
 /// Settings of one closed-loop run that are not the controller's.
 #[derive(Debug, Clone, Copy)]
@@ -278,14 +277,11 @@ pub struct WalkSettings {
 
 impl Default for WalkSettings {
     fn default() -> Self {
-        WalkSettings { duration: 10.0, dt: 1e-3, method: Method::SemiImplicit, record_every: 1, settle: 5.0 }
+        WalkSettings { duration: 10.0, dt: 1e-3, method: Method::Verlet, record_every: 1, settle: 5.0 }
     }
 }
 
 /// Signed distances of the two feet to the terrain.
-fn foot_gaps(model: &Model, x: &State, kin: &crate::kinematics::Kinematics) -> [f64; 2] {
-    [0, 1].map(|s| ground::penetration(&model.terrain, &(x.p + x.r * kin.legs[s].r_f)).0)
-}
 
 /// The closed loop as a value: robot state, controller, and the per-state cache. Cloning it
 /// snapshots the whole loop (the Poincaré analysis perturbs and reruns snapshots).
@@ -369,26 +365,8 @@ impl<'m> ClosedLoop<'m> {
         for j in 0..self.n_sub {
             let ts = t + j as f64 * h;
             let m = active_pushes(pushes, ts, h, &mut buf);
-            let stepped = self.stepper.step_prepared(model, &self.x, &self.prep, &report.out.inputs, None, &buf[..m]).and_then(|(x1, info)| {
-                model.prepare_into(&x1, &mut self.next).map_err(|e| crate::integrate::StepFailure::Diverged(e.to_string()))?;
-                Ok((x1, info))
-            });
-            match stepped {
-                Ok((x1, info)) => {
-                    let gaps1 = foot_gaps(model, &x1, &self.next.frame.kin);
-                    for s in 0..2 {
-                        if self.gaps[s] > 0.0 && gaps1[s] <= 0.0 {
-                            let alpha = self.gaps[s] / (self.gaps[s] - gaps1[s]);
-                            let xs = interpolate(&self.x, &x1, alpha);
-                            let pf = model.points(&xs).legs[s].foot;
-                            on_touchdown(&Touchdown { t: ts + alpha * h, foot: s, position: pf, state: xs.to_array() }, &xs);
-                        }
-                    }
-                    self.gaps = gaps1;
-                    self.x = x1;
-                    std::mem::swap(&mut self.prep, &mut self.next);
-                    report.applied = info.ground;
-                }
+            match self.advance(&report.out.inputs, &buf[..m], ts, on_touchdown) {
+                Ok(ground) => report.applied = ground,
                 Err(fail) => {
                     let status = match fail {
                         crate::integrate::StepFailure::Diverged(_) => Status::Diverged,
@@ -402,6 +380,25 @@ impl<'m> ClosedLoop<'m> {
         self.last_ground = report.applied;
         self.k += 1;
         Ok(report)
+    }
+
+    /// One integrator step from `self.x` (inputs held), with a touchdown inside it located
+    /// (`Stepper::step_located`). Returns the ground forces applied, averaged over the step.
+    fn advance(&mut self, u: &Inputs, ext: &[BodyForce], ts: f64, on_touchdown: &mut dyn FnMut(&Touchdown, &State)) -> std::result::Result<[Vector3<f64>; 2], StepFailure> {
+        let model = self.model;
+        let (x1, info, landings, in_b) = self.stepper.step_located(model, &self.x, &mut self.prep, &mut self.next, u, None, ext, true)?;
+        if in_b {
+            std::mem::swap(&mut self.prep, &mut self.next);
+        }
+        for (s, landing) in landings.iter().enumerate() {
+            if let Some(l) = landing {
+                let pf = model.points(&l.state).legs[s].foot;
+                on_touchdown(&Touchdown { t: ts + l.fraction * self.stepper.dt, foot: s, position: pf, state: l.state.to_array() }, &l.state);
+            }
+        }
+        self.gaps = foot_gaps(model, &x1, &self.prep.frame.kin);
+        self.x = x1;
+        Ok(info.ground)
     }
 
     /// The controller's fall test at the current state.

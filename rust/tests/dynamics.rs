@@ -227,3 +227,32 @@ fn structured_mass_factor_solves_like_a_dense_cholesky_and_refuses_indefinite_ma
         assert!(MassFactor::new(&bad).is_none());
     }
 }
+
+#[test]
+fn verlet_converges_with_second_order_and_semi_implicit_with_first() {
+    // Tumbling flight with inputs: gyroscopic terms, gravity, joint torques and thrust.
+    let mut rng = Rng(16);
+    let model = harpy();
+    let mut x0 = random_state(&mut rng);
+    x0.p.z = 20.0;
+    let u = Inputs { joint: [0.5, -0.3, 0.2, 0.1, 3.0, -2.0], thrust: [Vector3::new(1.0, 0.0, 10.0), Vector3::new(0.0, 1.0, 12.0)] };
+    let t = 0.4;
+    let reference = flight(&model, x0, u, t / 1600.0, t, |_, _| {}).to_array();
+    let order = |method: Method| {
+        let err = |n: usize| {
+            let st = Stepper::new(method, t / n as f64).unwrap();
+            let mut x = x0;
+            for _ in 0..n {
+                x = st.step(&model, &x, &u, &[]).unwrap().0;
+            }
+            x.to_array().iter().zip(reference.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+        };
+        let (e1, e2, e3) = (err(200), err(400), err(800));
+        ((e1 / e2).log2(), (e2 / e3).log2(), e3)
+    };
+    let (v1, v2, ve) = order(Method::Verlet);
+    assert!(v1 > 1.8 && v2 > 1.8, "Verlet: observed orders {v1:.2}, {v2:.2}");
+    let (s1, s2, se) = order(Method::SemiImplicit);
+    assert!((0.8..1.3).contains(&s1) && (0.8..1.3).contains(&s2), "semi-implicit: observed orders {s1:.2}, {s2:.2}");
+    assert!(ve < 0.1 * se, "Verlet error {ve:e} vs semi-implicit {se:e} at the same step");
+}

@@ -470,8 +470,8 @@ impl PyModel {
     }
 
     /// Open-loop simulation from x0 for `duration` s with step dt. u_joint/u_thrust: None
-    /// (zeros), one (6,) vector held, or one row per step (n_steps, 6). method "rk4" or
-    /// "semi_implicit". Returns a Trajectory; a blow-up ends it with a status, never raises.
+    /// (zeros), one (6,) vector held, or one row per step (n_steps, 6). method "rk4",
+    /// "semi_implicit" or "verlet". Returns a Trajectory; a blow-up ends it with a status, never raises.
     #[pyo3(signature = (x0, duration, dt, u_joint = None, u_thrust = None, method = "rk4", pushes = None, record_every = 1))]
     #[allow(clippy::too_many_arguments)]
     fn simulate(&self, py: Python<'_>, x0: &Bound<'_, PyAny>, duration: &Bound<'_, PyAny>, dt: &Bound<'_, PyAny>, u_joint: Option<&Bound<'_, PyAny>>, u_thrust: Option<&Bound<'_, PyAny>>, method: &str, pushes: Option<&Bound<'_, PyAny>>, record_every: i64) -> PyResult<PyTrajectory> {
@@ -564,9 +564,10 @@ pub struct PySimulator {
 
 #[pymethods]
 impl PySimulator {
-    /// Default method "semi_implicit" (stable on the stiff friction at 1 ms steps).
+    /// Default method "verlet" (second order, stable on the stiff friction at 1 ms steps, as
+    /// `simulate_walk` steps).
     #[new]
-    #[pyo3(signature = (params, x0, dt, method = "semi_implicit", terrain = None))]
+    #[pyo3(signature = (params, x0, dt, method = "verlet", terrain = None))]
     fn new(params: PyRef<'_, PyParams>, x0: &Bound<'_, PyAny>, dt: &Bound<'_, PyAny>, method: &str, terrain: Option<PyRef<'_, PyTerrain>>) -> PyResult<Self> {
         let model = Model::new(params.inner, terrain.map(|t| t.inner).unwrap_or_default()).py()?;
         let x = State::from_slice("x0", &fixed::<NX>(x0, "x0", &[NX])?).py()?;

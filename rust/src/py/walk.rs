@@ -204,7 +204,7 @@ fn spec_from(py: Python<'_>, i: usize, d: &Bound<'_, PyDict>) -> PyResult<crate:
     };
     let method = match get("method")? {
         Some(m) => Method::parse(&m.extract::<String>()?).py()?,
-        None => Method::SemiImplicit,
+        None => Method::Verlet,
     };
     let record_every = match get("record_every")? {
         Some(v) => v.extract::<usize>().map_err(|_| input_err(field("record_every"), "an integer >= 0", "another value"))?,
