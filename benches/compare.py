@@ -546,7 +546,7 @@ def mj_walk(p: hr.Params, cfg: hr.ControllerConfig, x0: np.ndarray, path: Path, 
 
 
 def ours_walk_loop(p: hr.Params, cfg: hr.ControllerConfig, x0: np.ndarray, horizon: float, record: bool = True) -> dict[str, Any]:
-    """The same Python loop around our Simulator (1 ms, semi-implicit): simulate_walk's loop."""
+    """The same Python loop around our Simulator (1 ms, Verlet, the default): simulate_walk's loop."""
     sim = hr.Simulator(p, x0, cfg.control_dt)
     ctrl = hr.WalkController(p, cfg, x0)
     tick, fallen, sim_step, clock = ctrl.tick, ctrl.fallen, sim.step, time.perf_counter
@@ -804,7 +804,7 @@ def render_walk(wk: dict[str, Any]) -> list[str]:
         "### Closed-loop walking (dt = 1 ms, the capture-point controller in the loop)",
         "",
         f"`simulate_walk`'s scenario for {h:g} s: the default controller (0.3 m/s, thrust 0.3 of the weight) from the "
-        "standing pose dropped 2 cm, controller at 1 kHz. Ours: `simulate_walk` (semi-implicit contact; the loop in "
+        "standing pose dropped 2 cm, controller at 1 kHz. Ours: `simulate_walk` (the default `verlet` step, implicit contact; the loop in "
         "Rust: the rate a user gets) and the same loop written in Python around `Simulator` with `hr.WalkController` "
         "(the controller one tick per call; checked bit-identical to `simulate_walk` over the whole run). MuJoCo: the "
         f"exported MJCF with the servo knee (`knee=\"servo\"`: {KNEE['lower_leg_mass'] * 1e3:g} g at each foot, "
@@ -844,7 +844,7 @@ def render_walk(wk: dict[str, Any]) -> list[str]:
     goal_rate = 1e-3 / tw.med("ours")
     lines += [
         "",
-        f"Accuracy against a fine-step run of the same simulator with the same controller (ours semi-implicit, "
+        f"Accuracy against a fine-step run of the same simulator with the same controller (ours Verlet, "
         f"MuJoCo RK4, both at dt = {ref_us:g} µs): the mean speed over the whole strides after {SETTLE:g} s (relative "
         "error), and the Poincaré section at left touchdown as the controller sees it — the reduced state (21 "
         "coordinates: CoM height and velocity, roll, pitch, ω_B, joint angles and rates; SI units) at the tick where "

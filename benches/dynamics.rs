@@ -77,13 +77,14 @@ fn benches(c: &mut Criterion) {
     assert!(model.ground_forces(&flight).iter().all(|f| *f == Vector3::zeros()), "flight must be in flight");
     let rk4 = Stepper::new(Method::Rk4, 1e-4).unwrap();
     let semi = Stepper::new(Method::SemiImplicit, 1e-3).unwrap();
+    let verlet = Stepper::new(Method::Verlet, 1e-3).unwrap();
 
     let forward = |x: &State| model.forward(black_box(x), black_box(&u), None, &[]).unwrap().accel;
     let deriv = |x: &State| {
         let r = model.forward(black_box(x), black_box(&u), None, &[]).unwrap();
         state_derivative(x, &r.accel)
     };
-    let cases: [(&str, &dyn Fn()); 5] = [
+    let cases: [(&str, &dyn Fn()); 6] = [
         ("forward/standing", &|| {
             black_box(forward(&stand));
         }),
@@ -98,6 +99,9 @@ fn benches(c: &mut Criterion) {
         }),
         ("step/semi_implicit_standing", &|| {
             black_box(semi.step(&model, black_box(&stand), &u, &[]).unwrap());
+        }),
+        ("step/verlet_standing", &|| {
+            black_box(verlet.step(&model, black_box(&stand), &u, &[]).unwrap());
         }),
     ];
     for (name, f) in &cases {

@@ -1,9 +1,9 @@
 """Closed-loop walking speed and accuracy (issue 4, "Speed"): simulated seconds per wall second
 of the default walk (controller, integrator, recording and summary all included, one core),
-and, per integrator step, how far the limit cycle's fixed point and the mean speed are from a
-fine-step reference. Writes its section of docs/benchmarks.md.
+and, per integrator step and method, how far the limit cycle's fixed point and the mean speed are
+from a fine-step reference. Writes its section of docs/benchmarks.md.
 
-    python benches/walking.py            # about a minute
+    python benches/walking.py            # a few minutes
     python benches/walking.py --no-write # print only
 """
 
@@ -24,12 +24,12 @@ END = "<!-- END issue-4 section -->"
 
 
 
-def real_time_factor(dt: float, duration: float, rounds: int) -> tuple[float, float]:
+def real_time_factor(dt: float, duration: float, rounds: int, method: str) -> tuple[float, float]:
     """Best and median simulated/wall seconds of `rounds` default walks."""
     rates = []
     for _ in range(rounds):
         t0 = time.perf_counter()
-        r = hr.simulate_walk(duration=duration, dt=dt, record_every=max(1, round(1e-3 / dt)))
+        r = hr.simulate_walk(duration=duration, dt=dt, method=method, record_every=max(1, round(1e-3 / dt)))
         rates.append(r.t_end / (time.perf_counter() - t0))
         assert r.status == "ok", r.message
     return max(rates), float(np.median(rates))
@@ -44,39 +44,44 @@ def main(argv: list[str] | None = None) -> int:
     t_start = time.perf_counter()
     load = os.getloadavg()
     ref_dt = 5e-5
-    ref = analysis.limit_cycle(dt=ref_dt)
-    ref_speed = hr.simulate_walk(duration=20.0, dt=ref_dt, record_every=20).summary()["mean_speed"]
     rows = []
-    for dt in (1e-3, 5e-4, 2.5e-4, 1e-4):
-        lc = analysis.limit_cycle(dt=dt)
-        d = np.abs(lc.fixed_point - ref.fixed_point)
-        worst = int(np.argmax(d))
-        speed = hr.simulate_walk(duration=20.0, dt=dt, record_every=max(1, round(1e-3 / dt))).summary()["mean_speed"]
-        best, med = real_time_factor(dt, 20.0, args.rounds if dt >= 5e-4 else 3)
-        rows.append((dt, best, med, d.max(), lc.names[worst], speed, abs(speed / ref_speed - 1.0), lc.spectral_radius, lc.period))
+    refs = {}
+    for method in ("verlet", "semi_implicit"):
+        ref = analysis.limit_cycle(dt=ref_dt, method=method)
+        ref_speed = hr.simulate_walk(duration=20.0, dt=ref_dt, method=method, record_every=20).summary()["mean_speed"]
+        refs[method] = (ref, ref_speed)
+        for dt in (1e-3, 5e-4, 2.5e-4, 1e-4):
+            lc = analysis.limit_cycle(dt=dt, method=method)
+            d = np.abs(lc.fixed_point - ref.fixed_point)
+            worst = int(np.argmax(d))
+            speed = hr.simulate_walk(duration=20.0, dt=dt, method=method, record_every=max(1, round(1e-3 / dt))).summary()["mean_speed"]
+            best, med = real_time_factor(dt, 20.0, args.rounds if dt >= 5e-4 else 3, method)
+            rows.append((method, dt, best, med, d.max(), lc.names[worst], speed, abs(speed / ref_speed - 1.0), lc.spectral_radius, lc.period))
 
     lines = [
         "## Closed-loop walking (issue 4)",
         "",
         f"`python benches/walking.py`: {cpu_model()}, {os.cpu_count()} logical CPUs, load average "
         f"{load[0]:.1f} at the start; harpy-rs {hr.__version__}. The default scenario (drop from 2 cm, "
-        "0.3 m/s, thrust 0.3 of the weight, controller at 1 kHz, semi-implicit contact), 20 s, every "
-        "sample recorded and the summary computed, one core. Accuracy against the same scenario at "
-        f"dt = {ref_dt * 1e3:g} ms: the limit cycle's fixed point (28 section coordinates in SI units, "
-        "`analysis.limit_cycle(dt=...)`) and the mean speed after 5 s.",
+        "0.3 m/s, thrust 0.3 of the weight, controller at 1 kHz), 20 s, every "
+        "sample recorded and the summary computed, one core; both implicit-contact integrators. "
+        f"Accuracy against the same scenario and method at dt = {ref_dt * 1e3:g} ms: the limit cycle's "
+        "fixed point (28 section coordinates in SI units, `analysis.limit_cycle(dt=..., method=...)`) "
+        "and the mean speed after 5 s.",
         "",
-        "| dt (ms) | real time × (best) | real time × (median) | fixed point, max abs difference | worst coordinate | mean speed (m/s) | speed error | ρ (Floquet) | stride (s) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| method | dt (ms) | real time × (best) | real time × (median) | fixed point, max abs difference | worst coordinate | mean speed (m/s) | speed error | ρ (Floquet) | stride (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for dt, best, med, dmax, name, speed, err, rho, period in rows:
-        lines.append(f"| {dt * 1e3:g} | {best:.0f} | {med:.0f} | {dmax:.1e} | {name} | {speed:.4f} | {100 * err:.2f} % | {rho:.3f} | {period:.3f} |")
+    for method, dt, best, med, dmax, name, speed, err, rho, period in rows:
+        lines.append(f"| `{method}` | {dt * 1e3:g} | {best:.0f} | {med:.0f} | {dmax:.1e} | {name} | {speed:.4f} | {100 * err:.2f} % | {rho:.3f} | {period:.3f} |")
+    for method, (ref, ref_speed) in refs.items():
+        lines.append(f"| `{method}` | {ref_dt * 1e3:g} (reference) | | | | | {ref_speed:.4f} | | {ref.spectral_radius:.3f} | {ref.period:.3f} |")
     lines += [
-        f"| {ref_dt * 1e3:g} (reference) | | | | | {ref_speed:.4f} | | {ref.spectral_radius:.3f} | {ref.period:.3f} |",
         "",
         "Targets (issue 4): ≥ 1000× real time, the fixed point within 1e-3 and the speed within 1 % "
-        "of a 10× finer step. The speed target holds at every step size; the fixed-point error falls "
-        "in proportion to dt (the semi-implicit step is first order) and is largest in the joint "
-        "rates at touchdown; at 1 ms it is above 1e-3, which needs dt ≈ 0.1 ms, at a tenth of the speed.",
+        "of a 10× finer step. `verlet` (the default) meets both accuracy targets at 1 ms; "
+        "`semi_implicit` is faster per step but first order, and its fixed point is within 1e-3 only "
+        "near 0.1 ms (docs/model.md §5). Neither reaches 1000× real time.",
         "",
         f"(Section written in {time.perf_counter() - t_start:.0f} s.)",
     ]
@@ -86,7 +91,6 @@ def main(argv: list[str] | None = None) -> int:
         write_section(DOCS, BEGIN, END, section)
         print(f"\nwrote {DOCS}")
     return 0
-
 
 
 if __name__ == "__main__":
