@@ -1,8 +1,8 @@
 """Numerics behind the integrator choice (docs/model.md, "Integration"): accuracy of the
-semi-implicit contact step against finer steps, its order, explicit RK4's step bound on the
+two implicit-contact steps ("verlet", "semi_implicit") against finer steps, their order, explicit RK4's step bound on the
 friction contact, and the effect of the sign function's regularisation width on slip.
 
-    python benches/accuracy.py            # prints the tables (about a minute on 2 cores)
+    python benches/accuracy.py            # prints the tables (a few minutes on 2 cores)
 """
 
 from __future__ import annotations
@@ -14,15 +14,15 @@ import numpy as np
 import harpy_rs as hr
 
 
-def walk_accuracy() -> None:
-    print("## Walking (default scenario, 10 s), semi-implicit contact, controller at 1 kHz")
+def walk_accuracy(method: str) -> None:
+    print(f"## Walking (default scenario, 10 s), method {method!r}, controller at 1 kHz")
     print("| dt (ms) | mean speed (m/s) | step length (m) | CoM at 10 s vs dt = 0.05 ms (mm) | max slip (mm) | wall (s) |")
     print("|---|---|---|---|---|---|")
     ref = None
     rows = []
     for dt in (5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3):
         t0 = time.perf_counter()
-        r = hr.simulate_walk(duration=10.0, dt=dt, record_every=max(1, round(1e-3 / dt)))
+        r = hr.simulate_walk(duration=10.0, dt=dt, method=method, record_every=max(1, round(1e-3 / dt)))
         wall = time.perf_counter() - t0
         com, _ = r.com()
         if ref is None:
@@ -33,13 +33,13 @@ def walk_accuracy() -> None:
         print(f"| {dt * 1e3:g} | {v:.4f} | {L:.4f} | {err:.2f} | {slip:.3f} | {wall:.2f} |")
 
 
-def drop_order() -> None:
-    print("\n## Order of the semi-implicit step on a drop onto the ground (joints held by PD)")
+def drop_order(method: str) -> None:
+    print(f"\n## Order of the {method!r} step on a drop onto the ground (joints held by PD)")
     p = hr.Params.default()
     x0 = hr.standing_state(p, clearance=0.01)
     q0 = x0[12:18]
 
-    def run(dt: float, method: str = "semi_implicit") -> np.ndarray:
+    def run(dt: float) -> np.ndarray:
         sim = hr.Simulator(p, x0, dt, method=method)
         n = round(0.3 / dt)
         per = max(1, round(1e-3 / dt))
@@ -72,7 +72,7 @@ def rk4_bound() -> None:
 
 
 def eps_effect() -> None:
-    print("\n## Regularisation width of sgn (friction_eps) on the walk (semi-implicit, 1 ms)")
+    print("\n## Regularisation width of sgn (friction_eps) on the walk (default method, 1 ms)")
     print("| friction_eps (m/s) | status | max slip per step (mm) | mean slip (mm) | mean speed (m/s) |")
     print("|---|---|---|---|---|")
     for eps in (0.0, 1e-5, 1e-4, 1e-3, 1e-2):
@@ -83,7 +83,8 @@ def eps_effect() -> None:
 
 
 if __name__ == "__main__":
-    walk_accuracy()
-    drop_order()
+    for method in ("verlet", "semi_implicit"):
+        walk_accuracy(method)
+        drop_order(method)
     rk4_bound()
     eps_effect()

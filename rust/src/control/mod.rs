@@ -498,7 +498,7 @@ impl Controller {
             } else {
                 (self.hold[s], [0.0; 3])
             };
-            // Next tick's IK starts where the reference will be: one Newton step suffices.
+            // Next tick's IK warm start (its branch choice, and the Newton fallback's start).
             for k in 0..3 {
                 self.warm[s][k] = q_des[k] + qd_des[k] * cfg.control_dt;
             }
