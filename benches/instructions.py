@@ -24,7 +24,8 @@ PIECES = {
     "forward_standing": "**`Model::forward`, both feet on the ground**",
     "prepare": "`Model::prepare` (frame, M̃ factorised, h̃: what a step shares)",
     "semi_implicit_step": "one semi-implicit step, both feet in contact",
-    "walk_tick": "**one closed-loop walking tick** (controller + 1 ms step), mean over 20,000 ticks",
+    "walk_tick": "**one closed-loop walking tick** (controller + 1 ms `verlet` step), mean over 20,000 ticks",
+    "walk_tick_semi_implicit": "one closed-loop walking tick with a `semi_implicit` step",
 }
 
 

@@ -208,11 +208,37 @@ pub struct SimulatorCore {
     pub last: StepInfo,
     pub status: Status,
     pub message: String,
+    /// The preparation (kinematics, factorised M̃, h̃) at `cache_x`, and a scratch buffer: a
+    /// step leaves it at its result, so the next step (from the same state) skips it. Any
+    /// other x (set from outside) is prepared afresh.
+    cache: Box<(State, [Prepared; 2], usize)>,
 }
 
 impl SimulatorCore {
     pub fn new(model: Model, x0: State, dt: f64, method: Method) -> Result<Self> {
-        Ok(SimulatorCore { model, stepper: Stepper::new(method, dt)?, x: x0, k: 0, last: StepInfo::default(), status: Status::Ok, message: String::new() })
+        let prep = model.prepare(&x0)?;
+        let cache = Box::new((x0, [prep.clone(), prep], 0));
+        Ok(SimulatorCore { model, stepper: Stepper::new(method, dt)?, x: x0, k: 0, last: StepInfo::default(), status: Status::Ok, message: String::new(), cache })
+    }
+
+    /// One step from `self.x` through the cache.
+    fn step_once(&mut self, u: &Inputs, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
+        if self.stepper.method == Method::Rk4 {
+            return self.stepper.step(&self.model, &self.x, u, ext);
+        }
+        let (cx, bufs, cur) = &mut *self.cache;
+        let (first, second) = bufs.split_at_mut(1);
+        let (a, b) = if *cur == 0 { (&mut first[0], &mut second[0]) } else { (&mut second[0], &mut first[0]) };
+        if cx.to_array() != self.x.to_array() {
+            self.model.prepare_into(&self.x, a).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+            *cx = self.x;
+        }
+        let (x1, info, _, in_b) = self.stepper.step_located(&self.model, &self.x, a, b, u, None, ext, true)?;
+        if in_b {
+            *cur = 1 - *cur;
+        }
+        *cx = x1;
+        Ok((x1, info))
     }
 
     pub fn time(&self) -> f64 {
@@ -235,7 +261,7 @@ impl SimulatorCore {
             }
             let t = self.time();
             let m = active_pushes(pushes, t, dt, &mut buf);
-            match self.stepper.step(&self.model, &self.x, u, &buf[..m]) {
+            match self.step_once(u, &buf[..m]) {
                 Ok((x1, info)) => {
                     self.x = x1;
                     self.last = info;
