@@ -608,9 +608,12 @@ def walk_anchor(p: hr.Params, tmp: Path, rounds: int, quick: bool) -> dict[str, 
     loop = ours_walk_loop(p, cfg, x0, horizon)
     check(loop["x"].shape == ours.x.shape and np.array_equal(loop["x"], ours.x),
           f"Simulator + WalkController in a Python loop == simulate_walk, bit for bit over {horizon:g} s ({len(ours.t)} ticks)")
-    refs = {h: hr.simulate_walk(horizon, params=p, config=cfg, x0=x0, dt=h) for h in (dt_ref, 2 * dt_ref)}  # records every tick
+    # Ours at half MuJoCo's reference step: Verlet's 1 ms error is small enough that a 50 µs
+    # reference is not 10x better than it (the check below).
+    dt_ours = 0.5 * dt_ref
+    refs = {h: hr.simulate_walk(horizon, params=p, config=cfg, x0=x0, dt=h) for h in (dt_ours, 2 * dt_ours)}  # records every tick
     met = {"ours": walk_metrics(m, ours.x, ours.phase, dt_c)}
-    met |= {f"ours_ref{i}": walk_metrics(m, refs[h].x, refs[h].phase, dt_c) for i, h in ((1, dt_ref), (2, 2 * dt_ref))}
+    met |= {f"ours_ref{i}": walk_metrics(m, refs[h].x, refs[h].phase, dt_c) for i, h in ((1, dt_ours), (2, 2 * dt_ours))}
     status = {"ours": (ours.status, ours.steps)}
 
     # MuJoCo on the exported model (servo knee), at 1 ms and the fine references (RK4).
@@ -844,8 +847,8 @@ def render_walk(wk: dict[str, Any]) -> list[str]:
     goal_rate = 1e-3 / tw.med("ours")
     lines += [
         "",
-        f"Accuracy against a fine-step run of the same simulator with the same controller (ours Verlet, "
-        f"MuJoCo RK4, both at dt = {ref_us:g} µs): the mean speed over the whole strides after {SETTLE:g} s (relative "
+        f"Accuracy against a fine-step run of the same simulator with the same controller (ours Verlet at dt = "
+        f"{ref_us / 2:g} µs, MuJoCo RK4 at {ref_us:g} µs): the mean speed over the whole strides after {SETTLE:g} s (relative "
         "error), and the Poincaré section at left touchdown as the controller sees it — the reduced state (21 "
         "coordinates: CoM height and velocity, roll, pitch, ω_B, joint angles and rates; SI units) at the tick where "
         "the left stance begins — max-norm difference of the last section (the largest coordinate named). The "
@@ -858,7 +861,7 @@ def render_walk(wk: dict[str, Any]) -> list[str]:
         f"{resolved}",
         "",
         f"Against the walking issue's goals (≥ 1000× real time; against 10× smaller steps the mean speed within 1 % and "
-        f"the Poincaré fixed point within 1e-3), measured against the {ref_us:g} µs run: ours runs at {goal_rate:.0f}× real "
+        f"the Poincaré fixed point within 1e-3), measured against the {ref_us / 2:g} µs run: ours runs at {goal_rate:.0f}× real "
         f"time, speed error {abs(e_o[0]) * 100:.2g} %, "
         f"section error {e_o[1]:.1e} — {'speed met' if abs(e_o[0]) < 0.01 else 'speed missed'}, "
         f"{'section met' if e_o[1] < 1e-3 else 'section missed'}, {'rate met' if goal_rate >= 1000 else 'rate missed'}. "
