@@ -14,7 +14,7 @@ Anchors:
    ours per state from Python, ours per state inside one stacked call, ``pin.aba`` from Python,
    ``pin.crba`` + ``pin.nonLinearEffects`` + Pinocchio's Cholesky from Python (the knee-locked
    model built from our URDF with ``pinocchio.buildReducedModel``).
-2. Stepping from a Python loop in flight at dt = 1 ms: ``Simulator.step`` ("semi_implicit", "rk4")
+2. Stepping from a Python loop in flight at dt = 1 ms: ``Simulator.step`` ("verlet", "semi_implicit", "rk4")
    vs ``mujoco.mj_step`` (implicitfast, RK4) on the fixed-knee MJCF.
 3. Standing (balancing) on the ground at dt = 1 ms with the same controller in both loops
    (hip PD + gravity feed-forward, pitch held by horizontal thrust — Harpy's point feet cannot
@@ -218,7 +218,7 @@ def step_anchor(p: hr.Params, paths: dict[str, Path], x0: np.ndarray, dt: float,
     print("anchor 2: stepping from a Python loop, flight")
     n = 100 if quick else 400
     kq = hr.state.unpack(x0)["phi_k"].copy()
-    sims = {name: hr.Simulator(p, x0, dt, method=name) for name in ("semi_implicit", "rk4")}
+    sims = {name: hr.Simulator(p, x0, dt, method=name) for name in ("verlet", "semi_implicit", "rk4")}
     mjs = {}
     for integ in ("implicitfast", "RK4"):
         model = mujoco.MjModel.from_xml_path(str(paths[integ]))
@@ -251,9 +251,9 @@ def step_anchor(p: hr.Params, paths: dict[str, Path], x0: np.ndarray, dt: float,
     traj |= {k: run_mj(*md, record=True) for k, md in mjs.items()}
     dev_rk4 = float(np.max(np.abs(traj["rk4"] - traj["RK4"])))
     check(dev_rk4 <= RK4_FLIGHT_TOL, f"flight {n} steps, ours rk4 vs MuJoCo RK4: max |dx| {dev_rk4:.1e} <= {RK4_FLIGHT_TOL:.0e}")
-    # First-order methods: their distance from the (common) RK4 solution, in p_B and angles.
-    dev = {k: float(np.max(np.abs(traj[k][:, 9:18] - traj["rk4"][:, 9:18]))) for k in ("semi_implicit", "implicitfast")}
-    check(all(d < 1e-2 for d in dev.values()), f"first-order methods within 1e-2 of RK4: {', '.join(f'{k} {d:.1e}' for k, d in dev.items())}")
+    # The lower-order methods: their distance from the (common) RK4 solution, in p_B and angles.
+    dev = {k: float(np.max(np.abs(traj[k][:, 9:18] - traj["rk4"][:, 9:18]))) for k in ("verlet", "semi_implicit", "implicitfast")}
+    check(all(d < 1e-2 for d in dev.values()), f"lower-order methods within 1e-2 of RK4: {', '.join(f'{k} {d:.1e}' for k, d in dev.items())}")
     t = Timings()
     for _ in range(rounds):
         for k, s in sims.items():
@@ -943,15 +943,15 @@ def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], wk: dic
         "### Stepping from a Python loop (flight, dt = 1 ms)",
         "",
         f"{stp['n']} steps of a passive flight per run, one step per call. Agreement: ours `rk4` vs MuJoCo "
-        f"RK4 max |Δx| = {stp['dev_rk4']:.1e} over the run; the first-order methods stay within "
-        f"{stp['dev']['semi_implicit']:.1e} (ours `semi_implicit`) and {stp['dev']['implicitfast']:.1e} "
+        f"RK4 max |Δx| = {stp['dev_rk4']:.1e} over the run; the lower-order methods stay within "
+        f"{stp['dev']['verlet']:.1e} (ours `verlet`, second order), {stp['dev']['semi_implicit']:.1e} (ours `semi_implicit`) and {stp['dev']['implicitfast']:.1e} "
         "(MuJoCo implicitfast) of that RK4 solution (p_B, m; joint angles, rad).",
         "",
         "| implementation | µs per step | time ÷ `mj_step` implicitfast |",
         "|---|---:|---:|",
     ]
     base = ts.med("mj_implicitfast")
-    for key, label in (("ours_semi_implicit", 'ours `Simulator.step()`, "semi_implicit"'), ("ours_rk4", 'ours `Simulator.step()`, "rk4"'),
+    for key, label in (("ours_verlet", 'ours `Simulator.step()`, "verlet" (the default)'), ("ours_semi_implicit", 'ours `Simulator.step()`, "semi_implicit"'), ("ours_rk4", 'ours `Simulator.step()`, "rk4"'),
                        ("mj_implicitfast", "`mujoco.mj_step`, implicitfast"), ("mj_RK4", "`mujoco.mj_step`, RK4")):
         lines.append(f"| {label} | {us(ts.med(key))} | {ts.med(key) / base:.2f} |")
     h = std["horizon"]
