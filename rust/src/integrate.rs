@@ -226,8 +226,8 @@ impl Stepper {
             Method::SemiImplicit | Method::Verlet => {
                 let mut a = model.prepare(x).map_err(|e| StepFailure::Diverged(e.to_string()))?;
                 let mut b = a.clone();
-                let (x1, info, _, _) = self.step_located(model, x, &mut a, &mut b, u, servo, ext, false)?;
-                Ok((x1, info))
+                let st = self.step_located(model, x, &mut a, &mut b, u, servo, ext, false)?;
+                Ok((st.x, st.info))
             }
         }
     }
@@ -281,7 +281,7 @@ impl Stepper {
     /// result is in `b` (else in `a`). With `prepare_result` false that preparation is skipped
     /// where the method does not make it anyway (then neither buffer holds it).
     #[allow(clippy::too_many_arguments)]
-    pub fn step_located(&self, model: &Model, x: &State, a: &mut Prepared, b: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], prepare_result: bool) -> std::result::Result<(State, StepInfo, [Option<Landing>; 2], bool), StepFailure> {
+    pub fn step_located(&self, model: &Model, x: &State, a: &mut Prepared, b: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], prepare_result: bool) -> std::result::Result<LocatedStep, StepFailure> {
         let h = self.dt;
         let g0 = foot_gaps(model, x, &a.frame.kin);
         let (x1, info) = self.step_into(model, x, a, u, servo, ext, AUTO_CONTACT, b, prepare_result)?;
@@ -293,7 +293,7 @@ impl Stepper {
         if !(first > 1e-9 && first < 1.0 - 1e-9) {
             // No crossing, or one within round-off of an end of the step: no split.
             let landings = [0, 1].map(|s| crossing[s].then(|| Landing { fraction: alpha[s], state: interpolate(x, &x1, alpha[s]) }));
-            return Ok((x1, info, landings, true));
+            return Ok(LocatedStep { x: x1, info, landings, prepared_in_b: true });
         }
         let (h1, h2) = (first * h, (1.0 - first) * h);
         let part = |dt: f64| Stepper { method: self.method, dt };
@@ -317,8 +317,19 @@ impl Stepper {
             }
         });
         let ground = [0, 1].map(|s| (info1.ground[s] * h1 + info2.ground[s] * h2) / h);
-        Ok((x2, StepInfo { ground, contact_iterations: info1.contact_iterations + info2.contact_iterations }, landings, false))
+        Ok(LocatedStep { x: x2, info: StepInfo { ground, contact_iterations: info1.contact_iterations + info2.contact_iterations }, landings, prepared_in_b: false })
     }
+}
+
+/// What `Stepper::step_located` returns.
+#[derive(Debug, Clone, Copy)]
+pub struct LocatedStep {
+    pub x: State,
+    pub info: StepInfo,
+    /// Per foot, the touchdown inside the step, if one happened.
+    pub landings: [Option<Landing>; 2],
+    /// The preparation at `x` is in the second buffer (else in the first).
+    pub prepared_in_b: bool,
 }
 
 /// A touchdown located inside a step: the fraction of the step before it and the state then.

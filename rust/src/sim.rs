@@ -233,12 +233,12 @@ impl SimulatorCore {
             self.model.prepare_into(&self.x, a).map_err(|e| StepFailure::Diverged(e.to_string()))?;
             *cx = self.x;
         }
-        let (x1, info, _, in_b) = self.stepper.step_located(&self.model, &self.x, a, b, u, None, ext, true)?;
-        if in_b {
+        let st = self.stepper.step_located(&self.model, &self.x, a, b, u, None, ext, true)?;
+        if st.prepared_in_b {
             *cur = 1 - *cur;
         }
-        *cx = x1;
-        Ok((x1, info))
+        *cx = st.x;
+        Ok((st.x, st.info))
     }
 
     pub fn time(&self) -> f64 {
@@ -306,8 +306,6 @@ impl Default for WalkSettings {
         WalkSettings { duration: 10.0, dt: 1e-3, method: Method::Verlet, record_every: 1, settle: 5.0 }
     }
 }
-
-/// Signed distances of the two feet to the terrain.
 
 /// The closed loop as a value: robot state, controller, and the per-state cache. Cloning it
 /// snapshots the whole loop (the Poincaré analysis perturbs and reruns snapshots).
@@ -412,19 +410,19 @@ impl<'m> ClosedLoop<'m> {
     /// (`Stepper::step_located`). Returns the ground forces applied, averaged over the step.
     fn advance(&mut self, u: &Inputs, ext: &[BodyForce], ts: f64, on_touchdown: &mut dyn FnMut(&Touchdown, &State)) -> std::result::Result<[Vector3<f64>; 2], StepFailure> {
         let model = self.model;
-        let (x1, info, landings, in_b) = self.stepper.step_located(model, &self.x, &mut self.prep, &mut self.next, u, None, ext, true)?;
-        if in_b {
+        let st = self.stepper.step_located(model, &self.x, &mut self.prep, &mut self.next, u, None, ext, true)?;
+        if st.prepared_in_b {
             std::mem::swap(&mut self.prep, &mut self.next);
         }
-        for (s, landing) in landings.iter().enumerate() {
+        for (s, landing) in st.landings.iter().enumerate() {
             if let Some(l) = landing {
                 let pf = model.points(&l.state).legs[s].foot;
                 on_touchdown(&Touchdown { t: ts + l.fraction * self.stepper.dt, foot: s, position: pf, state: l.state.to_array() }, &l.state);
             }
         }
-        self.gaps = foot_gaps(model, &x1, &self.prep.frame.kin);
-        self.x = x1;
-        Ok(info.ground)
+        self.gaps = foot_gaps(model, &st.x, &self.prep.frame.kin);
+        self.x = st.x;
+        Ok(st.info.ground)
     }
 
     /// The controller's fall test at the current state.
