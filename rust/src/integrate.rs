@@ -69,7 +69,7 @@ impl StepFailure {
             StepFailure::Diverged(m) => format!("diverged: {m}"),
             StepFailure::StepTooLarge { bound } => format!(
                 "dt = {dt:e} s exceeds the stability bound {bound:.3e} s of {} on the stiff friction \
-                 contact (slope mu_s N / friction_eps); use method=\"semi_implicit\" (stable at 1 ms) \
+                 contact (slope mu_s N / friction_eps); use method=\"verlet\" or \"semi_implicit\" (stable at 1 ms) \
                  or dt <= {bound:.3e}",
                 method.name()
             ),
