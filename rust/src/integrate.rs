@@ -8,12 +8,12 @@
 //!   feet's end-of-step velocities (ground.rs `implicit_contact`): the normal spring explicit,
 //!   its damper and the Stribeck friction implicit. First order, stable at 1 ms steps on the
 //!   stiff friction; R_B ← R_B exp(dt [ω⁺]×).
-//!
 //! * `Verlet`: Störmer–Verlet (kick–drift–kick) with the same implicit contact in each half
-//!   kick: second order in the position forces, one factorisation per step, about 1.3× the
-//!   cost of `SemiImplicit`; the closed loop's default (its limit cycle at 1 ms within 1e-3 of a
-//!   0.05 ms run, against 1.6e-2 for `SemiImplicit`).
+//!   kick: second order away from contact, one factorisation per step, about 1.3× the cost of
+//!   `SemiImplicit`; the default of the closed loop and `Simulator` (the walk's limit cycle at
+//!   1 ms within 3.8e-4 of a 0.05 ms run, against 1.6e-2 for `SemiImplicit`).
 //!
+//! All three locate a touchdown inside a step and split the step there (`step_located`).
 //! docs/model.md gives the measurements behind the choice (convergence orders, foot slip,
 //! accuracy against fine-step runs).
 
