@@ -13,7 +13,8 @@
 //!   `SemiImplicit`; the default of the closed loop and `Simulator` (the walk's limit cycle at
 //!   1 ms within 3.8e-4 of a 0.05 ms run, against 1.6e-2 for `SemiImplicit`).
 //!
-//! All three locate a touchdown inside a step and split the step there (`step_located`).
+//! The implicit methods locate a touchdown inside a step and split the step there
+//! (`step_located`); the closed loop does that for RK4 too.
 //! docs/model.md gives the measurements behind the choice (convergence orders, foot slip,
 //! accuracy against fine-step runs).
 
