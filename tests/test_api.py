@@ -554,6 +554,25 @@ def test_step_n_equals_n_single_steps_and_simulate(model: hr.HarpyModel, standin
     assert_same(c.ground_forces, traj.u_ground[19])
 
 
+def test_reset_steps_like_a_fresh_simulator_even_after_a_blow_up(params: hr.Params, standing: np.ndarray) -> None:
+    # The simulator keeps the preparation at its state between steps; reset (to another state,
+    # or after a failed step) must not reuse a stale one.
+    fresh = lambda x0: hr.Simulator(params, x0, 1e-3)  # noqa: E731
+    uj = np.array([0.2, -0.2, 0.5, 0.4, 0.5, -0.5])
+    sim = fresh(standing)
+    sim.step(uj, n=30)
+    other = standing.copy()
+    other[hr.state.slice_of("p_B")][2] += 0.05  # dropped from 5 cm: lands within the run
+    sim.reset(other)
+    assert sim.step(uj, n=120).tobytes() == fresh(other).step(uj, n=120).tobytes()
+    with pytest.raises(hr.SimulationError, match="diverged"):
+        sim.step(np.full(6, 1e9), n=5)  # absurd torques: blows up, stops with a status
+    assert sim.status == "diverged"
+    sim.reset(standing)
+    assert sim.status == "ok" and sim.t == 0.0
+    assert sim.step(uj, n=120).tobytes() == fresh(standing).step(uj, n=120).tobytes()
+
+
 def test_step_returns_copies_and_the_state(params: hr.Params, standing: np.ndarray) -> None:
     sim = hr.Simulator(params, standing, 1e-3)
     assert sim.method == "verlet" and sim.dt == 1e-3 and sim.t == 0.0 and sim.status == "ok"

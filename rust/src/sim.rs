@@ -233,7 +233,14 @@ impl SimulatorCore {
             self.model.prepare_into(&self.x, a).map_err(|e| StepFailure::Diverged(e.to_string()))?;
             *cx = self.x;
         }
-        let st = self.stepper.step_located(&self.model, &self.x, a, b, u, None, ext, true)?;
+        let st = match self.stepper.step_located(&self.model, &self.x, a, b, u, None, ext, true) {
+            Ok(st) => st,
+            Err(fail) => {
+                // A failed step may have overwritten either buffer: forget the cache.
+                cx.p.x = f64::NAN;
+                return Err(fail);
+            }
+        };
         if st.prepared_in_b {
             *cur = 1 - *cur;
         }
