@@ -141,16 +141,18 @@ fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics, t
     };
     let rt = x.r.transpose();
     for s in [LEFT, RIGHT] {
-        let (pf, vf) = model.foot_state(x, kin, s);
-        let (d, pl) = ground::penetration(&model.terrain, &pf);
-        let active = match touching[s] {
+        let active = |d: f64| match touching[s] {
             FootContact::Auto => d < 0.0,
             FootContact::On => true,
             FootContact::Off => false,
         };
-        if !active {
+        // The position decides; the velocity (for μ) only for a foot in contact.
+        let (d, _) = ground::penetration(&model.terrain, &(x.p + x.r * kin.legs[s].r_f));
+        if !active(d) {
             continue;
         }
+        let (pf, vf) = model.foot_state(x, kin, s);
+        let (d, pl) = ground::penetration(&model.terrain, &pf);
         let k = rows.n_feet;
         rows.side[k] = s;
         for (j, dir) in [pl.normal, pl.t1, pl.t2].into_iter().enumerate() {
