@@ -22,9 +22,8 @@ use crate::dynamics::{BodyForce, Inputs, MassFactor, Model, Prepared, Servo, Vec
 use crate::error::{HarpyError, Result};
 use crate::ground::{self, ActiveFoot, ContactMat, ContactVec, MAX_ROWS};
 use crate::kinematics::{Chain, Kinematics, LEFT, RIGHT, generalized_force, point_velocity_body};
-use crate::record::interpolate;
 use crate::so3;
-use crate::state::{PHI_K, State};
+use crate::state::{PHI_K, State, interpolate};
 use nalgebra::Vector3;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -235,41 +234,32 @@ impl Stepper {
         }
     }
 
-    /// As `step_with_servo`, reusing kinematics and mass matrix already computed at x (the
-    /// closed loop shares them with the controller). RK4 uses them for its first stage only.
-    pub fn step_prepared(&self, model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce]) -> std::result::Result<(State, StepInfo), StepFailure> {
-        self.step_touching(model, x, prep, u, servo, ext, AUTO_CONTACT)
-    }
-
-    /// As `step_prepared`, with the feet flagged in `touching` treated as in contact from the
-    /// start of the step (the semi-implicit contact rows; RK4's explicit law needs no flag).
-    #[allow(clippy::too_many_arguments)]
-    pub fn step_touching(&self, model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], touching: [FootContact; 2]) -> std::result::Result<(State, StepInfo), StepFailure> {
-        let out = match self.method {
-            Method::Rk4 => rk4_step(model, x, u, servo, ext, self.dt),
-            Method::SemiImplicit => semi_implicit_step(model, x, prep, u, servo, ext, self.dt, touching),
-            Method::Verlet => {
-                let mut scratch = prep.clone();
-                verlet_step(model, x, prep, u, servo, ext, self.dt, touching, &mut scratch)
-            }
-        }?;
-        check_state(&out.0)?;
-        Ok(out)
-    }
-
-    /// As `step_touching`; with `prepare_result`, `next` is left prepared at the result
-    /// (Verlet's second kick factorises M̃ there anyway), else it is scratch.
+    /// One step from x (`prep` at x), the feet flagged in `touching` forced in or out of contact
+    /// (the implicit contact rows; RK4's explicit law ignores the flags). With `prepare_result`,
+    /// `next` is left prepared at the result (Verlet's second kick factorises M̃ there anyway),
+    /// else it is scratch.
     #[allow(clippy::too_many_arguments)]
     fn step_into(&self, model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], touching: [FootContact; 2], next: &mut Prepared, prepare_result: bool) -> std::result::Result<(State, StepInfo), StepFailure> {
         let out = match self.method {
+            Method::Rk4 => rk4_step(model, x, u, servo, ext, self.dt),
+            Method::SemiImplicit => semi_implicit_step(model, x, prep, u, servo, ext, self.dt, touching),
             Method::Verlet => verlet_step(model, x, prep, u, servo, ext, self.dt, touching, next),
-            _ => self.step_touching(model, x, prep, u, servo, ext, touching),
         }?;
         check_state(&out.0)?;
         if prepare_result && self.method != Method::Verlet {
             model.prepare_into(&out.0, next).map_err(|e| StepFailure::Diverged(e.to_string()))?;
         }
         Ok(out)
+    }
+
+    /// Foot gaps at a step's result: from `prep` where the step prepared it, else from fresh
+    /// kinematics.
+    fn result_gaps(&self, model: &Model, x: &State, prep: &Prepared, prepared: bool) -> [f64; 2] {
+        if prepared || self.method == Method::Verlet {
+            foot_gaps(model, x, &prep.frame.kin)
+        } else {
+            foot_gaps(model, x, &Kinematics::new(&model.geo, x))
+        }
     }
 
     /// One step from x (`a` prepared at x) that locates a touchdown inside it. When a foot's
@@ -288,8 +278,7 @@ impl Stepper {
         let h = self.dt;
         let g0 = foot_gaps(model, x, &a.frame.kin);
         let (x1, info) = self.step_into(model, x, a, u, servo, ext, AUTO_CONTACT, b, prepare_result)?;
-        let kin1 = if prepare_result || self.method == Method::Verlet { b.frame.kin } else { Kinematics::new(&model.geo, &x1) };
-        let g1 = foot_gaps(model, &x1, &kin1);
+        let g1 = self.result_gaps(model, &x1, b, prepare_result);
         let crossing = [0, 1].map(|s| g0[s] > 0.0 && g1[s] <= 0.0);
         let alpha = [0, 1].map(|s| if crossing[s] { g0[s] / (g0[s] - g1[s]) } else { f64::INFINITY });
         let first = alpha[0].min(alpha[1]);
@@ -307,8 +296,7 @@ impl Stepper {
         let gm = foot_gaps(model, &xm, &b.frame.kin);
         // `a` (at x) is free now: it takes the second part's result.
         let (x2, info2) = part(h2).step_into(model, &xm, b, u, servo, ext, after, a, prepare_result)?;
-        let kin2 = if prepare_result || self.method == Method::Verlet { a.frame.kin } else { Kinematics::new(&model.geo, &x2) };
-        let g2 = foot_gaps(model, &x2, &kin2);
+        let g2 = self.result_gaps(model, &x2, a, prepare_result);
         let landings = [0, 1].map(|s| {
             if landing[s] {
                 Some(Landing { fraction: first, state: xm })

@@ -1,8 +1,7 @@
 //! Recording of a closed-loop walk: per-sample channels (decimated) and the touchdown events,
-//! each located between integrator steps by interpolating the foot's signed distance to the
-//! ground (not the nearest sample), with the state interpolated to that instant.
+//! each located inside its integrator step from the foot's signed distance to the ground (not
+//! the nearest sample; `Stepper::step_located` splits the step there and gives the state then).
 
-use crate::so3;
 use crate::state::{NX, State};
 use nalgebra::Vector3;
 
@@ -13,21 +12,6 @@ pub struct Touchdown {
     pub foot: usize,
     pub position: Vector3<f64>,
     pub state: [f64; NX],
-}
-
-/// State at the fraction α ∈ [0, 1] between two consecutive states: R_B along the geodesic,
-/// everything else linearly.
-/// Runs inside the step loop at touchdowns, so it allocates nothing.
-pub fn interpolate(a: &State, b: &State, alpha: f64) -> State {
-    let lerp6 = |u: &[f64; 6], v: &[f64; 6]| std::array::from_fn(|k| u[k] + alpha * (v[k] - u[k]));
-    State {
-        r: a.r * so3::exp(&(so3::log(&(a.r.transpose() * b.r)) * alpha)),
-        p: a.p + (b.p - a.p) * alpha,
-        q: lerp6(&a.q, &b.q),
-        w: a.w + (b.w - a.w) * alpha,
-        pd: a.pd + (b.pd - a.pd) * alpha,
-        qd: lerp6(&a.qd, &b.qd),
-    }
 }
 
 /// Channels recorded per sample, row-major.

@@ -3,7 +3,7 @@
 
 use crate::dynamics::{BodyForce, Inputs, Model};
 use crate::error::{HarpyError, Result};
-use crate::integrate::{Method, StepFailure, StepInfo, Stepper, foot_gaps};
+use crate::integrate::{Method, StepFailure, StepInfo, Stepper};
 use crate::state::{NX, State};
 use nalgebra::Vector3;
 
@@ -229,7 +229,7 @@ impl SimulatorCore {
         let (cx, bufs, cur) = &mut *self.cache;
         let (first, second) = bufs.split_at_mut(1);
         let (a, b) = if *cur == 0 { (&mut first[0], &mut second[0]) } else { (&mut second[0], &mut first[0]) };
-        if cx.to_array() != self.x.to_array() {
+        if *cx != self.x {
             self.model.prepare_into(&self.x, a).map_err(|e| StepFailure::Diverged(e.to_string()))?;
             *cx = self.x;
         }
@@ -325,7 +325,6 @@ pub struct ClosedLoop<'m> {
     /// Kinematics and mass matrix at x, and a second buffer for the next state.
     prep: Box<Prepared>,
     next: Box<Prepared>,
-    gaps: [f64; 2],
     /// Controller ticks done.
     pub k: usize,
     n_sub: usize,
@@ -361,8 +360,7 @@ impl<'m> ClosedLoop<'m> {
         }
         let ctrl = Controller::new(*cfg, model, x0)?;
         let prep = Box::new(model.prepare(x0)?);
-        let gaps = foot_gaps(model, x0, &prep.frame.kin);
-        Ok(ClosedLoop { model, stepper, ctrl, x: *x0, next: prep.clone(), prep, gaps, k: 0, n_sub, last_ground: [Vector3::zeros(); 2] })
+        Ok(ClosedLoop { model, stepper, ctrl, x: *x0, next: prep.clone(), prep, k: 0, n_sub, last_ground: [Vector3::zeros(); 2] })
     }
 
     /// Time of the next tick, s.
@@ -379,7 +377,6 @@ impl<'m> ClosedLoop<'m> {
     pub fn set_state(&mut self, x: &State) -> Result<()> {
         self.x = *x;
         self.model.prepare_into(x, &mut self.prep)?;
-        self.gaps = foot_gaps(self.model, x, &self.prep.frame.kin);
         Ok(())
     }
 
@@ -427,7 +424,6 @@ impl<'m> ClosedLoop<'m> {
                 on_touchdown(&Touchdown { t: ts + l.fraction * self.stepper.dt, foot: s, position: pf, state: l.state.to_array() }, &l.state);
             }
         }
-        self.gaps = foot_gaps(model, &st.x, &self.prep.frame.kin);
         self.x = st.x;
         Ok(st.info.ground)
     }

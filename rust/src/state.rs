@@ -116,3 +116,18 @@ impl State {
         State { r: Matrix3::identity(), p, q: [0.0; 6], w: Vector3::zeros(), pd: Vector3::zeros(), qd: [0.0; 6] }
     }
 }
+
+/// State at the fraction α ∈ [0, 1] between two consecutive states: R_B along the geodesic,
+/// everything else linearly.
+/// Runs inside the step loop at touchdowns (integrate.rs `step_located`), so it allocates nothing.
+pub fn interpolate(a: &State, b: &State, alpha: f64) -> State {
+    let lerp6 = |u: &[f64; 6], v: &[f64; 6]| std::array::from_fn(|k| u[k] + alpha * (v[k] - u[k]));
+    State {
+        r: a.r * so3::exp(&(so3::log(&(a.r.transpose() * b.r)) * alpha)),
+        p: a.p + (b.p - a.p) * alpha,
+        q: lerp6(&a.q, &b.q),
+        w: a.w + (b.w - a.w) * alpha,
+        pd: a.pd + (b.pd - a.pd) * alpha,
+        qd: lerp6(&a.qd, &b.qd),
+    }
+}

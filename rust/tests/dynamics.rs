@@ -136,20 +136,28 @@ fn rotation_stays_orthonormal_while_tumbling() {
     assert!(worst < 1e-10, "|RᵀR − I| reached {worst}");
 }
 
-#[test]
-fn rk4_converges_with_fourth_order() {
-    let mut rng = Rng(6);
-    let model = harpy();
-    let mut x0 = random_state(&mut rng);
+/// Tumbling flight high above the ground with inputs (gyroscopic terms, gravity, joint torques,
+/// thrust) for `T_CONVERGENCE` s: the case the convergence tests share.
+const T_CONVERGENCE: f64 = 0.4;
+
+fn convergence_case(seed: u64) -> (harpy_rs::Model, State, Inputs) {
+    let mut x0 = random_state(&mut Rng(seed));
     x0.p.z = 20.0;
     let u = Inputs { joint: [0.5, -0.3, 0.2, 0.1, 3.0, -2.0], thrust: [Vector3::new(1.0, 0.0, 10.0), Vector3::new(0.0, 1.0, 12.0)] };
-    let t = 0.4;
+    (harpy(), x0, u)
+}
+
+fn max_abs_difference(a: &State, b: &State) -> f64 {
+    a.to_array().iter().zip(b.to_array().iter()).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn rk4_converges_with_fourth_order() {
+    let (model, x0, u) = convergence_case(6);
+    let t = T_CONVERGENCE;
     let run = |dt: f64| flight(&model, x0, u, dt, t, |_, _| {});
-    let reference = run(t / 1600.0).to_array();
-    let err = |dt: f64| {
-        let x = run(dt).to_array();
-        x.iter().zip(reference.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
-    };
+    let reference = run(t / 1600.0);
+    let err = |dt: f64| max_abs_difference(&run(dt), &reference);
     let (e1, e2, e3) = (err(t / 25.0), err(t / 50.0), err(t / 100.0));
     let (o1, o2) = ((e1 / e2).log2(), (e2 / e3).log2());
     assert!(o1 > 3.7 && o2 > 3.7, "observed orders {o1:.2}, {o2:.2} (errors {e1:e}, {e2:e}, {e3:e})");
@@ -230,14 +238,9 @@ fn structured_mass_factor_solves_like_a_dense_cholesky_and_refuses_indefinite_ma
 
 #[test]
 fn verlet_converges_with_second_order_and_semi_implicit_with_first() {
-    // Tumbling flight with inputs: gyroscopic terms, gravity, joint torques and thrust.
-    let mut rng = Rng(16);
-    let model = harpy();
-    let mut x0 = random_state(&mut rng);
-    x0.p.z = 20.0;
-    let u = Inputs { joint: [0.5, -0.3, 0.2, 0.1, 3.0, -2.0], thrust: [Vector3::new(1.0, 0.0, 10.0), Vector3::new(0.0, 1.0, 12.0)] };
-    let t = 0.4;
-    let reference = flight(&model, x0, u, t / 1600.0, t, |_, _| {}).to_array();
+    let (model, x0, u) = convergence_case(16);
+    let t = T_CONVERGENCE;
+    let reference = flight(&model, x0, u, t / 1600.0, t, |_, _| {});
     let order = |method: Method| {
         let err = |n: usize| {
             let st = Stepper::new(method, t / n as f64).unwrap();
@@ -245,7 +248,7 @@ fn verlet_converges_with_second_order_and_semi_implicit_with_first() {
             for _ in 0..n {
                 x = st.step(&model, &x, &u, &[]).unwrap().0;
             }
-            x.to_array().iter().zip(reference.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+            max_abs_difference(&x, &reference)
         };
         let (e1, e2, e3) = (err(200), err(400), err(800));
         ((e1 / e2).log2(), (e2 / e3).log2(), e3)
