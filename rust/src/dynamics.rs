@@ -234,6 +234,7 @@ impl MassFactor {
     }
 
     /// As `new`, from the blocks.
+    #[inline(always)]
     pub fn from_blocks(mb: &MassBlocks) -> Option<Self> {
         let mut d_inv = [[0.0; 3]; 2];
         let b = mb.b;
@@ -328,6 +329,8 @@ pub struct Prepared {
     pub mass: MassBlocks,
     pub chol: MassFactor,
     pub bias: Vec10,
+    /// The implicit steppers' contact rows at this configuration, filled on first use.
+    pub contact: crate::integrate::ContactCache,
 }
 
 /// Result of one forward-dynamics evaluation.
@@ -365,7 +368,7 @@ impl Model {
         let mass = self.mass_blocks(&frame);
         let chol = MassFactor::from_blocks(&mass).ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
         let bias = self.bias_body(x, &frame);
-        Ok(Prepared { frame, mass, chol, bias })
+        Ok(Prepared { frame, mass, chol, bias, contact: Default::default() })
     }
 
     /// As `prepare`, writing into an existing value (the step loop keeps two and swaps them).
@@ -374,6 +377,7 @@ impl Model {
         out.mass = self.mass_blocks(&out.frame);
         out.chol = MassFactor::from_blocks(&out.mass).ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
         out.bias = self.bias_body(x, &out.frame);
+        out.contact = Default::default();
         Ok(())
     }
 
@@ -494,8 +498,9 @@ impl Model {
 
     /// Solves M̃ ã = rhs and maps ã to a (p̈_B = R_B a_B). Knee rows are set by the caller.
     fn solve_body(&self, x: &State, m: &MassBlocks, rhs: &Vec10) -> Result<Vec12> {
-        let chol = MassFactor::from_blocks(m)
-            .ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
+        let Some(chol) = MassFactor::from_blocks(m) else {
+            return Err(HarpyError::Numerical("mass matrix is not positive definite".into()));
+        };
         let ab = chol.solve(rhs);
         Ok(self.body_to_world_accel(x, &ab))
     }

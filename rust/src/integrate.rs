@@ -20,11 +20,11 @@
 
 use crate::dynamics::{BodyForce, Inputs, MassFactor, Model, Prepared, Servo, Vec10};
 use crate::error::{HarpyError, Result};
-use crate::ground::{self, ActiveFoot, ContactMat, ContactVec, MAX_ROWS};
-use crate::kinematics::{Chain, Kinematics, LEFT, RIGHT, generalized_force, point_velocity_body};
+use crate::ground::{self, ActiveFoot, ContactMat, ContactVec};
+use crate::kinematics::{Chain, Kinematics, LEFT, RIGHT, generalized_force};
 use crate::so3;
 use crate::state::{PHI_K, State, interpolate};
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
@@ -105,18 +105,6 @@ pub fn check_state(x: &State) -> std::result::Result<(), StepFailure> {
     Ok(())
 }
 
-/// Contact rows of the feet that touch the ground at x: A (body-coordinate Jacobian rows of the
-/// local [n, t1, t2] velocities), the local frames, and per-foot start-of-step data.
-struct ContactRows {
-    n_feet: usize,
-    side: [usize; 2],
-    /// World directions of each row (n, t1, t2 per foot).
-    dirs: [Vector3<f64>; MAX_ROWS],
-    /// A rows as generalized-force columns: Q̃ of a unit force along `dirs[i]`.
-    a: [[f64; 10]; MAX_ROWS],
-    feet: [ActiveFoot; 2],
-}
-
 /// Which feet may be contact rows in a step: by the gap (`Auto`), or forced around a located
 /// touchdown (sim.rs): `On` from the step's start even at a gap ≥ 0 (spring clamped at 0), `Off`
 /// in the part of a step before the crossing.
@@ -129,73 +117,63 @@ pub enum FootContact {
 
 pub const AUTO_CONTACT: [FootContact; 2] = [FootContact::Auto; 2];
 
-fn contact_rows(model: &Model, x: &State, kin: &crate::kinematics::Kinematics, touching: [FootContact; 2]) -> ContactRows {
-    let p = &model.params;
-    let mut rows = ContactRows {
-        n_feet: 0,
-        side: [0; 2],
-        dirs: [Vector3::zeros(); MAX_ROWS],
-        a: [[0.0; 10]; MAX_ROWS],
-        feet: [ActiveFoot { spring: 0.0, mu: [0.0; 2] }; 2],
-    };
+/// The contact rows of one foot at a prepared configuration: everything of the implicit solve
+/// that depends on positions only. Verlet's second kick and the next step's first kick stand at
+/// the same positions with the same factor, so a step computes these once (kept in
+/// `Prepared::contact`).
+#[derive(Debug, Clone, Copy)]
+pub struct FootRows {
+    /// World directions of the rows [n, t1, t2].
+    dirs: [Vector3<f64>; 3],
+    /// A rows as generalized-force columns: Q̃ of a unit force along each direction; a row's
+    /// velocity is a · ṽ + knee φ̇_k (the generalized force is the velocity map's transpose).
+    a: [Vec10; 3],
+    /// The knee's share of each row's velocity: dirs · R_B ∂p_F/∂φ_k.
+    knee: [f64; 3],
+    /// Normal spring force −k_gp d, clamped at 0.
+    spring: f64,
+    /// M̃⁻¹ Aᵀ, one column per row.
+    minv_at: [Vec10; 3],
+    /// The foot's own block of the Delassus matrix G = A M̃⁻¹ Aᵀ.
+    g_self: Matrix3<f64>,
+}
+
+/// Contact rows computed at a prepared configuration, per foot, and G's cross-foot block; filled
+/// by the first kick that needs them, emptied by every `prepare_into`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactCache {
+    feet: [Option<FootRows>; 2],
+    cross: Option<Matrix3<f64>>,
+}
+
+/// Rows of foot s at x (`kin` and `chol` at x).
+fn foot_rows(model: &Model, x: &State, kin: &Kinematics, chol: &MassFactor, s: usize) -> FootRows {
+    let leg = &kin.legs[s];
+    let (d, pl) = ground::penetration(&model.terrain, &(x.p + x.r * leg.r_f));
     let rt = x.r.transpose();
-    for s in [LEFT, RIGHT] {
-        let active = |d: f64| match touching[s] {
-            FootContact::Auto => d < 0.0,
-            FootContact::On => true,
-            FootContact::Off => false,
-        };
-        // The position decides; the velocity (for μ) only for a foot in contact.
-        let (d, _) = ground::penetration(&model.terrain, &(x.p + x.r * kin.legs[s].r_f));
-        if !active(d) {
-            continue;
-        }
-        let (pf, vf) = model.foot_state(x, kin, s);
-        let (d, pl) = ground::penetration(&model.terrain, &pf);
-        let k = rows.n_feet;
-        rows.side[k] = s;
-        for (j, dir) in [pl.normal, pl.t1, pl.t2].into_iter().enumerate() {
-            rows.dirs[3 * k + j] = dir;
-            rows.a[3 * k + j] = generalized_force(kin, Chain::Thigh(s), &kin.legs[s].r_f, &(rt * dir));
-        }
-        rows.feet[k] = ActiveFoot {
-            spring: (-p.k_gp * d).max(0.0),
-            mu: [ground::stribeck_mu(p, pl.t1.dot(&vf)), ground::stribeck_mu(p, pl.t2.dot(&vf))],
-        };
-        rows.n_feet += 1;
-    }
-    rows
-}
-
-/// M̃⁻¹ Aᵀ (one column per active row) and the Delassus matrix G = A M̃⁻¹ Aᵀ.
-fn delassus(chol: &MassFactor, rows: &ContactRows) -> ([Vec10; MAX_ROWS], ContactMat) {
-    // One instance per number of feet, so the loops have constant bounds and unroll.
-    match rows.n_feet {
-        1 => delassus_feet::<1>(chol, rows),
-        _ => delassus_feet::<2>(chol, rows),
+    let dirs = [pl.normal, pl.t1, pl.t2];
+    let a_rows = dirs.map(|dir| generalized_force(kin, Chain::Thigh(s), &leg.r_f, &(rt * dir)));
+    let knee_world = x.r * leg.dr_f_dphik;
+    let cols = chol.solve_many(&a_rows);
+    let a = a_rows.map(Vec10::from);
+    let minv_at = cols.map(Vec10::from);
+    FootRows {
+        dirs,
+        knee: dirs.map(|dir| dir.dot(&knee_world)),
+        spring: (-model.params.k_gp * d).max(0.0),
+        g_self: Matrix3::from_fn(|i, j| a[i].dot(&minv_at[j])),
+        a,
+        minv_at,
     }
 }
 
-fn delassus_feet<const FEET: usize>(chol: &MassFactor, rows: &ContactRows) -> ([Vec10; MAX_ROWS], ContactMat) {
-    let n = 3 * FEET;
-    let mut minv_at = [Vec10::zeros(); MAX_ROWS];
-    // Three right-hand sides per foot, solved together.
-    for k in 0..FEET {
-        let cols = chol.solve_many(&[rows.a[3 * k], rows.a[3 * k + 1], rows.a[3 * k + 2]]);
-        for j in 0..3 {
-            minv_at[3 * k + j] = Vec10::from(cols[j]);
-        }
+/// Foot s is a contact row under `flag` (by its gap when `Auto`).
+fn in_contact(model: &Model, x: &State, kin: &Kinematics, s: usize, flag: FootContact) -> bool {
+    match flag {
+        FootContact::Auto => ground::penetration(&model.terrain, &(x.p + x.r * kin.legs[s].r_f)).0 < 0.0,
+        FootContact::On => true,
+        FootContact::Off => false,
     }
-    let mut g = ContactMat::zeros();
-    for i in 0..n {
-        let ai = Vec10::from(rows.a[i]);
-        for j in i..n {
-            let v = ai.dot(&minv_at[j]);
-            g[(i, j)] = v;
-            g[(j, i)] = v;
-        }
-    }
-    (minv_at, g)
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -239,7 +217,7 @@ impl Stepper {
     /// `next` is left prepared at the result (Verlet's second kick factorises M̃ there anyway),
     /// else it is scratch.
     #[allow(clippy::too_many_arguments)]
-    fn step_into(&self, model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], touching: [FootContact; 2], next: &mut Prepared, prepare_result: bool) -> std::result::Result<(State, StepInfo), StepFailure> {
+    fn step_into(&self, model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], touching: [FootContact; 2], next: &mut Prepared, prepare_result: bool) -> std::result::Result<(State, StepInfo), StepFailure> {
         let out = match self.method {
             Method::Rk4 => rk4_step(model, x, u, servo, ext, self.dt),
             Method::SemiImplicit => semi_implicit_step(model, x, prep, u, servo, ext, self.dt, touching),
@@ -409,20 +387,19 @@ fn rk4_step(model: &Model, x0: &State, u: &Inputs, servo: Option<&Servo>, ext: &
 pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
     let p = &model.params;
     let fr = model.frame(x);
-    let rows = contact_rows(model, x, &fr.kin, AUTO_CONTACT);
-    if rows.n_feet == 0 {
+    let touching = [LEFT, RIGHT].map(|s| in_contact(model, x, &fr.kin, s, FootContact::Auto));
+    if touching == [false; 2] {
         return None;
     }
-    let chol = MassFactor::new(&model.mass_matrix_body(&fr))?;
-    let (_, g) = delassus(&chol, &rows);
+    let chol = MassFactor::from_blocks(&model.mass_blocks(&fr))?;
     let mut lam_max: f64 = 0.0;
-    for k in 0..rows.n_feet {
-        let n = rows.feet[k].spring;
-        lam_max = lam_max.max(g[(3 * k, 3 * k)] * p.k_gd);
+    for s in [LEFT, RIGHT].into_iter().filter(|&s| touching[s]) {
+        let rows = foot_rows(model, x, &fr.kin, &chol, s);
+        lam_max = lam_max.max(rows.g_self[(0, 0)] * p.k_gd);
         if p.friction_eps > 0.0 {
             for j in 1..3 {
-                let slope = p.mu_s * n / p.friction_eps + p.mu_v;
-                lam_max = lam_max.max(g[(3 * k + j, 3 * k + j)] * slope);
+                let slope = p.mu_s * rows.spring / p.friction_eps + p.mu_v;
+                lam_max = lam_max.max(rows.g_self[(j, j)] * slope);
             }
         }
     }
@@ -431,7 +408,7 @@ pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2]) -> std::result::Result<(State, StepInfo), StepFailure> {
+fn semi_implicit_step(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2]) -> std::result::Result<(State, StepInfo), StepFailure> {
     let (xv, info) = kick(model, x, prep, u, servo, ext, h, touching)?;
     Ok((drift(&xv, h), info))
 }
@@ -442,7 +419,7 @@ fn semi_implicit_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, ser
 /// contact's damper and friction stay implicit (first order) within each half kick. One factorisation per step: `next` is prepared at x⁺ for the second kick and left
 /// prepared at the result (h̃ recomputed with v⁺), which a caller stepping on reuses.
 #[allow(clippy::too_many_arguments)]
-fn verlet_step(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2], next: &mut Prepared) -> std::result::Result<(State, StepInfo), StepFailure> {
+fn verlet_step(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2], next: &mut Prepared) -> std::result::Result<(State, StepInfo), StepFailure> {
     let (half, info1) = kick(model, x, prep, u, servo, ext, 0.5 * h, touching)?;
     let xp = drift(&half, h);
     // The second kick's velocity terms (h̃) at v⁺ ≈ 2 v½ − v (error O(h²)), not at v½ (O(h),
@@ -472,19 +449,21 @@ fn drift(xv: &State, h: f64) -> State {
 }
 
 /// The velocity update of one semi-implicit step of length h: x with its velocities replaced by
-/// v⁺ = v + h a, the contact implicit in v⁺ (positions untouched).
+/// v⁺ = v + h a, the contact implicit in v⁺ (positions untouched). The contact rows come from
+/// `prep.contact` (filled here when missing; with a servo, whose factor differs, computed apart).
 #[allow(clippy::too_many_arguments)]
-fn kick(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2]) -> std::result::Result<(State, StepInfo), StepFailure> {
-    let fr = &prep.frame;
+fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2]) -> std::result::Result<(State, StepInfo), StepFailure> {
+    let Prepared { frame: fr, mass, chol, bias, contact } = prep;
     let mut u = *u;
     let mut knee_acc = [u.joint[4], u.joint[5]];
     let servo_chol;
-    let chol = match servo {
-        None => &prep.chol,
+    let mut servo_rows = ContactCache::default();
+    let (chol, cache) = match servo {
+        None => (&*chol, contact),
         Some(sv) => {
             // Implicit servo: with q⁺ = q + h q̇⁺, q̇⁺ = q̇ + h a the servo output is
             // s0 − c h a, c = kp h + kd; the −c h a part moves into the mass matrix diagonal.
-            let mut mass = prep.mass;
+            let mut mass = *mass;
             for k in 0..6 {
                 let c = sv.kp[k] * h + sv.kd[k];
                 let s0 = -sv.kp[k] * (x.q[k] + h * x.qd[k] - sv.q_ref[k]) - sv.kd[k] * (x.qd[k] - sv.qd_ref[k]);
@@ -496,43 +475,63 @@ fn kick(model: &Model, x: &State, prep: &Prepared, u: &Inputs, servo: Option<&Se
                 }
             }
             servo_chol = MassFactor::from_blocks(&mass).ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
-            &servo_chol
+            (&servo_chol, &mut servo_rows)
         }
     };
     let no_ground = [Vector3::zeros(); 2];
-    let rhs0 = model.input_forces_body(x, fr, &u, &no_ground, ext) - prep.bias;
+    let rhs0 = model.input_forces_body(x, fr, &u, &no_ground, ext) - *bias;
     let mut acc = chol.solve(&rhs0);
     let knee_rate = [x.qd[PHI_K[0]] + h * knee_acc[0], x.qd[PHI_K[1]] + h * knee_acc[1]];
 
-    let rows = contact_rows(model, x, &fr.kin, touching);
     let mut info = StepInfo::default();
-    if rows.n_feet > 0 {
-        let (minv_at, g) = delassus(chol, &rows);
-        // Free end-of-step foot velocities (the step's frame: ṽ⁺ = ṽ + h ã).
-        let vb = x.r.transpose() * x.pd;
-        let w1 = x.w + Vector3::new(acc[0], acc[1], acc[2]) * h;
-        let v1 = vb + Vector3::new(acc[3], acc[4], acc[5]) * h;
-        let mut qd1 = x.qd;
-        for k in 0..4 {
-            qd1[k] += h * acc[6 + k];
-        }
-        let mut u_free = ContactVec::zeros();
-        for k in 0..rows.n_feet {
-            let s = rows.side[k];
-            let leg = &fr.kin.legs[s];
-            let vf_b = point_velocity_body(&fr.kin, Chain::Thigh(s), &leg.r_f, &w1, &v1, &qd1) + leg.dr_f_dphik * knee_rate[s];
-            let vf = x.r * vf_b;
-            for j in 0..3 {
-                u_free[3 * k + j] = rows.dirs[3 * k + j].dot(&vf);
+    let mut sides = [0; 2];
+    let mut n_feet = 0;
+    for s in [LEFT, RIGHT] {
+        if in_contact(model, x, &fr.kin, s, touching[s]) {
+            if cache.feet[s].is_none() {
+                cache.feet[s] = Some(foot_rows(model, x, &fr.kin, chol, s));
             }
+            sides[n_feet] = s;
+            n_feet += 1;
         }
-        let (lam, iters) = ground::implicit_contact(&model.params, &rows.feet[..rows.n_feet], &g, &u_free, h);
-        for i in 0..3 * rows.n_feet {
-            acc += minv_at[i] * lam[i];
+    }
+    if n_feet > 0 {
+        if n_feet == 2 && cache.cross.is_none() {
+            let (l, r) = (cache.feet[LEFT].as_ref().expect("filled"), cache.feet[RIGHT].as_ref().expect("filled"));
+            cache.cross = Some(Matrix3::from_fn(|i, j| l.a[i].dot(&r.minv_at[j])));
         }
-        for k in 0..rows.n_feet {
-            let f = rows.dirs[3 * k] * lam[3 * k] + rows.dirs[3 * k + 1] * lam[3 * k + 1] + rows.dirs[3 * k + 2] * lam[3 * k + 2];
-            info.ground[rows.side[k]] = f;
+        let rows = [0, 1].map(|k| cache.feet[sides[k]].as_ref());
+        // G = A M̃⁻¹ Aᵀ by foot blocks; the start-of-step μ and the free end-of-step row
+        // velocities (ṽ⁺ = ṽ + h ã) from the rows.
+        let vb = x.r.transpose() * x.pd;
+        let v0 = Vec10::from([x.w.x, x.w.y, x.w.z, vb.x, vb.y, vb.z, x.qd[0], x.qd[1], x.qd[2], x.qd[3]]);
+        let v1 = v0 + acc * h;
+        let mut g = ContactMat::zeros();
+        let mut u_free = ContactVec::zeros();
+        let mut feet = [ActiveFoot { spring: 0.0, mu: [0.0; 2] }; 2];
+        for k in 0..n_feet {
+            let (s, r) = (sides[k], rows[k].expect("filled"));
+            g.fixed_view_mut::<3, 3>(3 * k, 3 * k).copy_from(&r.g_self);
+            for j in 0..3 {
+                u_free[3 * k + j] = r.a[j].dot(&v1) + r.knee[j] * knee_rate[s];
+            }
+            let v_t = |j: usize| r.a[j].dot(&v0) + r.knee[j] * x.qd[PHI_K[s]];
+            feet[k] = ActiveFoot { spring: r.spring, mu: [ground::stribeck_mu(&model.params, v_t(1)), ground::stribeck_mu(&model.params, v_t(2))] };
+        }
+        if n_feet == 2 {
+            let cross = cache.cross.expect("filled");
+            g.fixed_view_mut::<3, 3>(0, 3).copy_from(&cross);
+            g.fixed_view_mut::<3, 3>(3, 0).copy_from(&cross.transpose());
+        }
+        let (lam, iters) = ground::implicit_contact(&model.params, &feet[..n_feet], &g, &u_free, h);
+        for k in 0..n_feet {
+            let r = rows[k].expect("filled");
+            let mut f = Vector3::zeros();
+            for j in 0..3 {
+                acc += r.minv_at[j] * lam[3 * k + j];
+                f += r.dirs[j] * lam[3 * k + j];
+            }
+            info.ground[sides[k]] = f;
         }
         info.contact_iterations = iters;
     }

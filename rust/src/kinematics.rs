@@ -114,6 +114,7 @@ pub struct Kinematics {
 }
 
 impl Kinematics {
+    #[inline(always)]
     pub fn new(geo: &Geometry, x: &State) -> Self {
         let leg = |s: usize| {
             let (sg, cg) = libm::sincos(x.q[GAMMA[s]]);
