@@ -11,6 +11,10 @@ Quick start::
 
 from __future__ import annotations
 
+from . import _cpu
+
+_cpu.check()  # before the extension runs any instruction
+
 from . import _core, state
 from ._core import (
     VLIP,

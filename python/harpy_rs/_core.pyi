@@ -66,10 +66,14 @@ __all__ = [
     "VLIPTrajectory",
     "STATE_LAYOUT",
     "STATE_SIZE",
+    "BUILD_TARGET",
     "__version__",
 ]
 
 __version__: str
+#: Instruction-set level the extension was compiled for: "x86-64-v3" (the default on x86-64
+#: Linux), "x86-64" (a baseline rebuild) or the architecture's name.
+BUILD_TARGET: str
 #: Name → (start, stop) of every named block of the 30-number state vector.
 STATE_LAYOUT: dict[str, tuple[int, int]]
 #: Length of the state vector (30).

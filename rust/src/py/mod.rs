@@ -60,5 +60,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("STATE_LAYOUT", state_layout(m.py())?)?;
     m.add("STATE_SIZE", crate::state::NX)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("BUILD_TARGET", crate::BUILD_TARGET)?;
     Ok(())
 }
