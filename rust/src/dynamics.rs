@@ -357,9 +357,16 @@ impl Model {
 
     pub fn frame(&self, x: &State) -> Frame {
         let kin = Kinematics::new(&self.geo, x);
+        let (i_h, i_k) = self.rotated_inertias(&kin);
+        Frame { i_h, i_k, kin }
+    }
+
+    /// Hip and knee inertias in body coordinates.
+    #[inline(always)]
+    fn rotated_inertias(&self, kin: &Kinematics) -> ([Matrix3<f64>; 2], [Matrix3<f64>; 2]) {
         let hip = |s: usize| rotate_inertia_x(&self.geo.i_h[s], kin.legs[s].cs_gamma);
         let knee = |s: usize| rotate_inertia_x(&rotate_inertia_y(&self.geo.i_k[s], kin.legs[s].cs_phi), kin.legs[s].cs_gamma);
-        Frame { i_h: [hip(LEFT), hip(RIGHT)], i_k: [knee(LEFT), knee(RIGHT)], kin }
+        ([hip(LEFT), hip(RIGHT)], [knee(LEFT), knee(RIGHT)])
     }
 
     /// Kinematics, M̃ (factorised) and h̃ at x.
@@ -373,11 +380,16 @@ impl Model {
 
     /// As `prepare`, writing into an existing value (the step loop keeps two and swaps them).
     pub fn prepare_into(&self, x: &State, out: &mut Prepared) -> Result<()> {
-        out.frame = self.frame(x);
+        // Field by field, in place (no whole-struct temporaries to copy).
+        out.frame.kin = Kinematics::new(&self.geo, x);
+        (out.frame.i_h, out.frame.i_k) = self.rotated_inertias(&out.frame.kin);
         out.mass = self.mass_blocks(&out.frame);
-        out.chol = MassFactor::from_blocks(&out.mass).ok_or_else(|| HarpyError::Numerical("mass matrix is not positive definite".into()))?;
+        match MassFactor::from_blocks(&out.mass) {
+            Some(chol) => out.chol = chol,
+            None => return Err(HarpyError::Numerical("mass matrix is not positive definite".into())),
+        }
         out.bias = self.bias_body(x, &out.frame);
-        out.contact = Default::default();
+        out.contact.clear();
         Ok(())
     }
 

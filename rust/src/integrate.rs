@@ -121,7 +121,7 @@ pub const AUTO_CONTACT: [FootContact; 2] = [FootContact::Auto; 2];
 /// that depends on positions only. Verlet's second kick and the next step's first kick stand at
 /// the same positions with the same factor, so a step computes these once (kept in
 /// `Prepared::contact`).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct FootRows {
     /// World directions of the rows [n, t1, t2].
     dirs: [Vector3<f64>; 3],
@@ -142,29 +142,37 @@ pub struct FootRows {
 /// by the first kick that needs them, emptied by every `prepare_into`.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ContactCache {
-    feet: [Option<FootRows>; 2],
+    /// Per foot, its rows, valid where `filled`.
+    feet: [FootRows; 2],
+    filled: [bool; 2],
     cross: Option<Matrix3<f64>>,
 }
 
-/// Rows of foot s at x (`kin` and `chol` at x).
-fn foot_rows(model: &Model, x: &State, kin: &Kinematics, chol: &MassFactor, s: usize) -> FootRows {
+impl ContactCache {
+    /// Forgets the rows (a new configuration).
+    pub fn clear(&mut self) {
+        self.filled = [false; 2];
+        self.cross = None;
+    }
+}
+
+/// Rows of foot s at x (`kin` and `chol` at x), written into `out` (in place: the rows are a
+/// few hundred bytes).
+fn foot_rows(model: &Model, x: &State, kin: &Kinematics, chol: &MassFactor, s: usize, out: &mut FootRows) {
     let leg = &kin.legs[s];
     let (d, pl) = ground::penetration(&model.terrain, &(x.p + x.r * leg.r_f));
     let rt = x.r.transpose();
-    let dirs = [pl.normal, pl.t1, pl.t2];
-    let a_rows = dirs.map(|dir| generalized_force(kin, Chain::Thigh(s), &leg.r_f, &(rt * dir)));
+    out.dirs = [pl.normal, pl.t1, pl.t2];
+    let a_rows = out.dirs.map(|dir| generalized_force(kin, Chain::Thigh(s), &leg.r_f, &(rt * dir)));
     let knee_world = x.r * leg.dr_f_dphik;
     let cols = chol.solve_many(&a_rows);
-    let a = a_rows.map(Vec10::from);
-    let minv_at = cols.map(Vec10::from);
-    FootRows {
-        dirs,
-        knee: dirs.map(|dir| dir.dot(&knee_world)),
-        spring: (-model.params.k_gp * d).max(0.0),
-        g_self: Matrix3::from_fn(|i, j| a[i].dot(&minv_at[j])),
-        a,
-        minv_at,
+    for j in 0..3 {
+        out.a[j] = Vec10::from(a_rows[j]);
+        out.minv_at[j] = Vec10::from(cols[j]);
+        out.knee[j] = out.dirs[j].dot(&knee_world);
     }
+    out.spring = (-model.params.k_gp * d).max(0.0);
+    out.g_self = Matrix3::from_fn(|i, j| out.a[i].dot(&out.minv_at[j]));
 }
 
 /// Foot s is a contact row under `flag` (by its gap when `Auto`).
@@ -217,17 +225,20 @@ impl Stepper {
     /// `next` is left prepared at the result (Verlet's second kick factorises M̃ there anyway),
     /// else it is scratch.
     #[allow(clippy::too_many_arguments)]
-    fn step_into(&self, model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], touching: [FootContact; 2], next: &mut Prepared, prepare_result: bool) -> std::result::Result<(State, StepInfo), StepFailure> {
-        let out = match self.method {
-            Method::Rk4 => rk4_step(model, x, u, servo, ext, self.dt),
-            Method::SemiImplicit => semi_implicit_step(model, x, prep, u, servo, ext, self.dt, touching),
-            Method::Verlet => verlet_step(model, x, prep, u, servo, ext, self.dt, touching, next),
+    fn step_into(&self, model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], touching: [FootContact; 2], next: &mut Prepared, prepare_result: bool, out: &mut State) -> std::result::Result<StepInfo, StepFailure> {
+        let info = match self.method {
+            Method::Rk4 => rk4_step(model, x, u, servo, ext, self.dt).map(|(x1, info)| {
+                *out = x1;
+                info
+            }),
+            Method::SemiImplicit => semi_implicit_step(model, x, prep, u, servo, ext, self.dt, touching, out),
+            Method::Verlet => verlet_step(model, x, prep, u, servo, ext, self.dt, touching, next, out),
         }?;
-        check_state(&out.0)?;
+        check_state(out)?;
         if prepare_result && self.method != Method::Verlet {
-            model.prepare_into(&out.0, next).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+            model.prepare_into(out, next).map_err(|e| StepFailure::Diverged(e.to_string()))?;
         }
-        Ok(out)
+        Ok(info)
     }
 
     /// Foot gaps at a step's result: from `prep` where the step prepared it, else from fresh
@@ -255,7 +266,8 @@ impl Stepper {
     pub fn step_located(&self, model: &Model, x: &State, a: &mut Prepared, b: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], prepare_result: bool) -> std::result::Result<LocatedStep, StepFailure> {
         let h = self.dt;
         let g0 = foot_gaps(model, x, &a.frame.kin);
-        let (x1, info) = self.step_into(model, x, a, u, servo, ext, AUTO_CONTACT, b, prepare_result)?;
+        let mut x1 = *x;
+        let info = self.step_into(model, x, a, u, servo, ext, AUTO_CONTACT, b, prepare_result, &mut x1)?;
         let g1 = self.result_gaps(model, &x1, b, prepare_result);
         let crossing = [0, 1].map(|s| g0[s] > 0.0 && g1[s] <= 0.0);
         let alpha = [0, 1].map(|s| if crossing[s] { g0[s] / (g0[s] - g1[s]) } else { f64::INFINITY });
@@ -270,10 +282,12 @@ impl Stepper {
         let landing = [0, 1].map(|s| crossing[s] && alpha[s] == first);
         let before = landing.map(|l| if l { FootContact::Off } else { FootContact::Auto });
         let after = landing.map(|l| if l { FootContact::On } else { FootContact::Auto });
-        let (xm, info1) = part(h1).step_into(model, x, a, u, servo, ext, before, b, true)?;
+        let mut xm = x1;
+        let info1 = part(h1).step_into(model, x, a, u, servo, ext, before, b, true, &mut xm)?;
         let gm = foot_gaps(model, &xm, &b.frame.kin);
         // `a` (at x) is free now: it takes the second part's result.
-        let (x2, info2) = part(h2).step_into(model, &xm, b, u, servo, ext, after, a, prepare_result)?;
+        let mut x2 = xm;
+        let info2 = part(h2).step_into(model, &xm, b, u, servo, ext, after, a, prepare_result, &mut x2)?;
         let g2 = self.result_gaps(model, &x2, a, prepare_result);
         let landings = [0, 1].map(|s| {
             if landing[s] {
@@ -394,7 +408,8 @@ pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
     let chol = MassFactor::from_blocks(&model.mass_blocks(&fr))?;
     let mut lam_max: f64 = 0.0;
     for s in [LEFT, RIGHT].into_iter().filter(|&s| touching[s]) {
-        let rows = foot_rows(model, x, &fr.kin, &chol, s);
+        let mut rows = FootRows::default();
+        foot_rows(model, x, &fr.kin, &chol, s, &mut rows);
         lam_max = lam_max.max(rows.g_self[(0, 0)] * p.k_gd);
         if p.friction_eps > 0.0 {
             for j in 1..3 {
@@ -408,9 +423,10 @@ pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn semi_implicit_step(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2]) -> std::result::Result<(State, StepInfo), StepFailure> {
-    let (xv, info) = kick(model, x, prep, u, servo, ext, h, touching)?;
-    Ok((drift(&xv, h), info))
+fn semi_implicit_step(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2], out: &mut State) -> std::result::Result<StepInfo, StepFailure> {
+    let info = kick(model, x, prep, u, servo, ext, h, touching, out)?;
+    drift(out, h);
+    Ok(info)
 }
 
 /// Störmer–Verlet, kick–drift–kick, with the contact implicit in each half kick: v½ = v + h/2 a
@@ -419,45 +435,44 @@ fn semi_implicit_step(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs,
 /// contact's damper and friction stay implicit (first order) within each half kick. One factorisation per step: `next` is prepared at x⁺ for the second kick and left
 /// prepared at the result (h̃ recomputed with v⁺), which a caller stepping on reuses.
 #[allow(clippy::too_many_arguments)]
-fn verlet_step(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2], next: &mut Prepared) -> std::result::Result<(State, StepInfo), StepFailure> {
-    let (half, info1) = kick(model, x, prep, u, servo, ext, 0.5 * h, touching)?;
-    let xp = drift(&half, h);
+fn verlet_step(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2], next: &mut Prepared, out: &mut State) -> std::result::Result<StepInfo, StepFailure> {
+    let mut xp = *x;
+    let info1 = kick(model, x, prep, u, servo, ext, 0.5 * h, touching, &mut xp)?;
+    drift(&mut xp, h);
     // The second kick's velocity terms (h̃) at v⁺ ≈ 2 v½ − v (error O(h²)), not at v½ (O(h),
     // which would leave the gyroscopic terms first order).
     let mut xe = xp;
-    xe.w = half.w * 2.0 - x.w;
-    xe.pd = half.pd * 2.0 - x.pd;
+    xe.w = xp.w * 2.0 - x.w;
+    xe.pd = xp.pd * 2.0 - x.pd;
     for k in 0..6 {
-        xe.qd[k] = 2.0 * half.qd[k] - x.qd[k];
+        xe.qd[k] = 2.0 * xp.qd[k] - x.qd[k];
     }
     model.prepare_into(&xe, next).map_err(|e| StepFailure::Diverged(e.to_string()))?;
-    let (x1, info2) = kick(model, &xp, next, u, servo, ext, 0.5 * h, touching)?;
-    next.bias = model.bias_body(&x1, &next.frame);
+    let info2 = kick(model, &xp, next, u, servo, ext, 0.5 * h, touching, out)?;
+    next.bias = model.bias_body(out, &next.frame);
     let ground = [0, 1].map(|s| (info1.ground[s] + info2.ground[s]) * 0.5);
-    Ok((x1, StepInfo { ground, contact_iterations: info1.contact_iterations + info2.contact_iterations }))
+    Ok(StepInfo { ground, contact_iterations: info1.contact_iterations + info2.contact_iterations })
 }
 
-/// Positions advanced by h with the velocities of `xv`: R_B ← R_B exp(h [ω]×).
-fn drift(xv: &State, h: f64) -> State {
-    let mut x1 = *xv;
-    x1.r = so3::reorthonormalize(&(xv.r * so3::exp(&(xv.w * h))));
-    x1.p += xv.pd * h;
+/// Positions advanced by h with the state's own velocities: R_B ← R_B exp(h [ω]×).
+fn drift(x: &mut State, h: f64) {
+    x.r = so3::reorthonormalize(&(x.r * so3::exp(&(x.w * h))));
+    x.p += x.pd * h;
     for k in 0..6 {
-        x1.q[k] += h * xv.qd[k];
+        x.q[k] += h * x.qd[k];
     }
-    x1
 }
 
 /// The velocity update of one semi-implicit step of length h: x with its velocities replaced by
-/// v⁺ = v + h a, the contact implicit in v⁺ (positions untouched). The contact rows come from
+/// v⁺ = v + h a, written to `out`, the contact implicit in v⁺ (positions copied from x). The contact rows come from
 /// `prep.contact` (filled here when missing; with a servo, whose factor differs, computed apart).
 #[allow(clippy::too_many_arguments)]
-fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2]) -> std::result::Result<(State, StepInfo), StepFailure> {
+fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2], out: &mut State) -> std::result::Result<StepInfo, StepFailure> {
     let Prepared { frame: fr, mass, chol, bias, contact } = prep;
     let mut u = *u;
     let mut knee_acc = [u.joint[4], u.joint[5]];
     let servo_chol;
-    let mut servo_rows = ContactCache::default();
+    let mut servo_rows;
     let (chol, cache) = match servo {
         None => (&*chol, contact),
         Some(sv) => {
@@ -475,6 +490,7 @@ fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option
                 }
             }
             servo_chol = MassFactor::from_blocks(&mass).ok_or_else(|| StepFailure::Diverged("mass matrix not positive definite".into()))?;
+            servo_rows = ContactCache::default();
             (&servo_chol, &mut servo_rows)
         }
     };
@@ -488,8 +504,9 @@ fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option
     let mut n_feet = 0;
     for s in [LEFT, RIGHT] {
         if in_contact(model, x, &fr.kin, s, touching[s]) {
-            if cache.feet[s].is_none() {
-                cache.feet[s] = Some(foot_rows(model, x, &fr.kin, chol, s));
+            if !cache.filled[s] {
+                foot_rows(model, x, &fr.kin, chol, s, &mut cache.feet[s]);
+                cache.filled[s] = true;
             }
             sides[n_feet] = s;
             n_feet += 1;
@@ -497,10 +514,10 @@ fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option
     }
     if n_feet > 0 {
         if n_feet == 2 && cache.cross.is_none() {
-            let (l, r) = (cache.feet[LEFT].as_ref().expect("filled"), cache.feet[RIGHT].as_ref().expect("filled"));
+            let (l, r) = (&cache.feet[LEFT], &cache.feet[RIGHT]);
             cache.cross = Some(Matrix3::from_fn(|i, j| l.a[i].dot(&r.minv_at[j])));
         }
-        let rows = [0, 1].map(|k| cache.feet[sides[k]].as_ref());
+        let rows = [&cache.feet[sides[0]], &cache.feet[sides[1]]];
         // G = A M̃⁻¹ Aᵀ by foot blocks; the start-of-step μ and the free end-of-step row
         // velocities (ṽ⁺ = ṽ + h ã) from the rows.
         let vb = x.r.transpose() * x.pd;
@@ -510,7 +527,7 @@ fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option
         let mut u_free = ContactVec::zeros();
         let mut feet = [ActiveFoot { spring: 0.0, mu: [0.0; 2] }; 2];
         for k in 0..n_feet {
-            let (s, r) = (sides[k], rows[k].expect("filled"));
+            let (s, r) = (sides[k], rows[k]);
             g.fixed_view_mut::<3, 3>(3 * k, 3 * k).copy_from(&r.g_self);
             for j in 0..3 {
                 u_free[3 * k + j] = r.a[j].dot(&v1) + r.knee[j] * knee_rate[s];
@@ -525,7 +542,7 @@ fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option
         }
         let (lam, iters) = ground::implicit_contact(&model.params, &feet[..n_feet], &g, &u_free, h);
         for k in 0..n_feet {
-            let r = rows[k].expect("filled");
+            let r = rows[k];
             let mut f = Vector3::zeros();
             for j in 0..3 {
                 acc += r.minv_at[j] * lam[3 * k + j];
@@ -535,13 +552,15 @@ fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option
         }
         info.contact_iterations = iters;
     }
-    let mut x1 = *x;
-    x1.w += Vector3::new(acc[0], acc[1], acc[2]) * h;
-    x1.pd += x.r * Vector3::new(acc[3], acc[4], acc[5]) * h;
+    out.r = x.r;
+    out.p = x.p;
+    out.q = x.q;
+    out.w = x.w + Vector3::new(acc[0], acc[1], acc[2]) * h;
+    out.pd = x.pd + x.r * Vector3::new(acc[3], acc[4], acc[5]) * h;
     for k in 0..4 {
-        x1.qd[k] += h * acc[6 + k];
+        out.qd[k] = x.qd[k] + h * acc[6 + k];
     }
-    x1.qd[4] = knee_rate[0];
-    x1.qd[5] = knee_rate[1];
-    Ok((x1, info))
+    out.qd[4] = knee_rate[0];
+    out.qd[5] = knee_rate[1];
+    Ok(info)
 }

@@ -329,6 +329,8 @@ pub struct ClosedLoop<'m> {
     pub k: usize,
     n_sub: usize,
     pub last_ground: [Vector3<f64>; 2],
+    /// What the last tick did (filled in place: `tick` hands out a reference).
+    report: TickReport,
 }
 
 /// What one tick did: the controller's output, the state and kinematics at the tick's start,
@@ -341,13 +343,13 @@ pub struct TickReport {
     pub applied: [Vector3<f64>; 2],
 }
 
-/// A tick that could not be completed: why, when, and what the controller had decided.
+/// A tick that could not be completed: why and when (`ClosedLoop::report` still tells what
+/// the controller had decided and the state the tick started from).
 #[derive(Debug, Clone)]
 pub struct TickFailure {
     pub status: Status,
     pub message: String,
     pub t: f64,
-    pub report: TickReport,
 }
 
 impl<'m> ClosedLoop<'m> {
@@ -360,7 +362,23 @@ impl<'m> ClosedLoop<'m> {
         }
         let ctrl = Controller::new(*cfg, model, x0)?;
         let prep = Box::new(model.prepare(x0)?);
-        Ok(ClosedLoop { model, stepper, ctrl, x: *x0, next: prep.clone(), prep, k: 0, n_sub, last_ground: [Vector3::zeros(); 2] })
+        let idle = crate::control::TickOutput {
+            inputs: Inputs::default(),
+            thrust: Default::default(),
+            capture_point: Default::default(),
+            target: Vector3::zeros(),
+            omega: 0.0,
+            phase: ctrl.phase,
+            step_ended: false,
+        };
+        let report = TickReport { out: idle, x: *x0, kin: prep.frame.kin, applied: [Vector3::zeros(); 2] };
+        Ok(ClosedLoop { model, stepper, ctrl, x: *x0, next: prep.clone(), prep, k: 0, n_sub, last_ground: [Vector3::zeros(); 2], report })
+    }
+
+    /// What the last tick did (its start state, the controller's output, the forces applied);
+    /// after a failed tick, as far as it got.
+    pub fn report(&self) -> &TickReport {
+        &self.report
     }
 
     /// Time of the next tick, s.
@@ -383,31 +401,33 @@ impl<'m> ClosedLoop<'m> {
     /// One controller tick and its integrator steps. Each touchdown (a foot's signed distance
     /// crossing zero between two steps, located by interpolation) goes to `on_touchdown` with
     /// the interpolated state.
-    pub fn tick(&mut self, pushes: &[Push], on_touchdown: &mut dyn FnMut(&Touchdown, &State)) -> std::result::Result<TickReport, TickFailure> {
+    pub fn tick(&mut self, pushes: &[Push], on_touchdown: &mut dyn FnMut(&Touchdown, &State)) -> std::result::Result<&TickReport, TickFailure> {
         let model = self.model;
         let t = self.time();
         let h = self.stepper.dt;
-        let out = self.ctrl.tick(model, &self.x, &self.prep, t, &self.last_ground);
-        let mut report = TickReport { out, x: self.x, kin: self.prep.frame.kin, applied: [Vector3::zeros(); 2] };
+        self.report.out = self.ctrl.tick(model, &self.x, &self.prep, t, &self.last_ground);
+        self.report.x = self.x;
+        self.report.kin = self.prep.frame.kin;
+        let inputs = self.report.out.inputs;
         let mut buf = [BodyForce::default(); MAX_ACTIVE_PUSHES];
         for j in 0..self.n_sub {
             let ts = t + j as f64 * h;
             let m = active_pushes(pushes, ts, h, &mut buf);
-            match self.advance(&report.out.inputs, &buf[..m], ts, on_touchdown) {
-                Ok(ground) => report.applied = ground,
+            match self.advance(&inputs, &buf[..m], ts, on_touchdown) {
+                Ok(ground) => self.report.applied = ground,
                 Err(fail) => {
                     let status = match fail {
                         crate::integrate::StepFailure::Diverged(_) => Status::Diverged,
                         crate::integrate::StepFailure::StepTooLarge { .. } => Status::StepTooLarge,
                     };
-                    report.applied = self.last_ground;
-                    return Err(TickFailure { status, message: format!("t = {ts:.6} s: {}", fail.message(self.stepper.method, h)), t: ts, report });
+                    self.report.applied = self.last_ground;
+                    return Err(TickFailure { status, message: format!("t = {ts:.6} s: {}", fail.message(self.stepper.method, h)), t: ts });
                 }
             }
         }
-        self.last_ground = report.applied;
+        self.last_ground = self.report.applied;
         self.k += 1;
-        Ok(report)
+        Ok(&self.report)
     }
 
     /// One integrator step from `self.x` (inputs held), with a touchdown inside it located
@@ -506,14 +526,12 @@ pub fn simulate_walk(
             acc.touchdown(td, reduced_state(model, xs));
             rec.touchdowns.push(*td);
         };
-        let (report, failure) = match lp.tick(pushes, &mut on_td) {
-            Ok(r) => (r, None),
-            Err(f) => (f.report.clone(), Some(f)),
-        };
+        let failure = lp.tick(pushes, &mut on_td).err();
+        let report = lp.report();
         let knee = model.knee_torques_from(&report.x, &report.kin, &report.applied);
         let feet = [report.x.p + report.x.r * report.kin.legs[0].r_f, report.x.p + report.x.r * report.kin.legs[1].r_f];
         if keep && k % rec_every == 0 {
-            record(&mut rec, t, &report, &knee, &feet);
+            record(&mut rec, t, report, &knee, &feet);
         }
         if let Some(f) = failure {
             rec.status = f.status;
