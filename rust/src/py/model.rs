@@ -179,8 +179,13 @@ fn states(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<(Vec<State>, Option<u
     let (data, n) = item_or_stack(obj, field, &[NX])?;
     let mut out = Vec::with_capacity(n.unwrap_or(1));
     for (i, chunk) in data.chunks_exact(NX).enumerate() {
-        let name = if n.is_some() { format!("{field}[{i}]") } else { field.to_string() };
-        out.push(State::from_slice(&name, chunk).py()?);
+        match State::from_slice(field, chunk) {
+            Ok(x) => out.push(x),
+            // The row's name is formatted only for the message (not per state: a stack of
+            // 10,000 would pay 10,000 allocations).
+            Err(_) if n.is_some() => return State::from_slice(&format!("{field}[{i}]"), chunk).map(|_| (Vec::new(), n)).py(),
+            Err(e) => return Err(e).py(),
+        }
     }
     Ok((out, n))
 }
