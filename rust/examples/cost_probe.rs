@@ -5,7 +5,8 @@
 //!
 //! Per call = (total − total at N = 0) / N; run natively it prints the wall-clock time per call.
 //! Pieces: frame, mass_blocks, bias, factor_solve, forward_flight, forward_standing, prepare,
-//! semi_implicit_step, walk_tick (the default Verlet), walk_tick_semi_implicit.
+//! semi_implicit_step, walk_tick (the default Verlet), walk_tick_semi_implicit, forward_varied
+//! (1000 different flight states in turn).
 use harpy_rs::control::ControllerConfig;
 use harpy_rs::pose::{URDF_ZERO_KNEE, standing_state};
 use harpy_rs::sim::ClosedLoop;
@@ -79,6 +80,15 @@ fn main() {
             let u0 = Inputs::default();
             (0..n).for_each(|_| {
                 black_box(model.forward(black_box(&flight), &u0, Some(&g), &[]).unwrap());
+            })
+        }
+        "forward_varied" => {
+            // 1000 different random flight states in turn (branches of sin/cos and of the
+            // ground test vary as in a stacked call), per state.
+            let mut rng = common::Rng(3);
+            let xs: Vec<_> = (0..1000).map(|_| common::random_state(&mut rng)).collect();
+            (0..n).for_each(|i| {
+                black_box(model.forward(black_box(&xs[i % 1000]), &u, None, &[]).unwrap());
             })
         }
         "forward_standing" => (0..n).for_each(|_| {
