@@ -49,7 +49,7 @@ impl Terrain {
     pub fn height(&self, x: f64, y: f64) -> f64 {
         match *self {
             Terrain::Flat { height } => height,
-            Terrain::Slope { height, slope_x, slope_y } => height + slope_x * x + slope_y * y,
+            Terrain::Slope { height, slope_x, slope_y } => slope_height(height, slope_x, slope_y, x, y),
         }
     }
 
@@ -62,12 +62,25 @@ impl Terrain {
                 t1: Vector3::x(),
                 t2: Vector3::y(),
             },
-            Terrain::Slope { slope_x, slope_y, .. } => {
-                let normal = Vector3::new(-slope_x, -slope_y, 1.0).normalize();
-                let t1 = (Vector3::x() - normal * normal.x).normalize();
-                let t2 = normal.cross(&t1);
-                LocalPlane { point: Vector3::new(x, y, self.height(x, y)), normal, t1, t2 }
-            }
+            Terrain::Slope { height, slope_x, slope_y } => slope_plane(height, slope_x, slope_y, x, y),
         }
     }
+}
+
+// The slope's arithmetic stays out of line. Inlined, the compiler computes both arms of the
+// `match` and selects (no branch); on `Flat` the Slope arm then reads the bytes behind
+// `height`, which are not slopes but leftovers, and a leftover that is a subnormal or NaN sends
+// the square root and the divisions through the CPU's slow microcode path: a flat ground
+// evaluated 0.53 µs per state from Python, a slope 0.33 µs.
+#[inline(never)]
+fn slope_height(height: f64, slope_x: f64, slope_y: f64, x: f64, y: f64) -> f64 {
+    height + slope_x * x + slope_y * y
+}
+
+#[inline(never)]
+fn slope_plane(height: f64, slope_x: f64, slope_y: f64, x: f64, y: f64) -> LocalPlane {
+    let normal = Vector3::new(-slope_x, -slope_y, 1.0).normalize();
+    let t1 = (Vector3::x() - normal * normal.x).normalize();
+    let t2 = normal.cross(&t1);
+    LocalPlane { point: Vector3::new(x, y, slope_height(height, slope_x, slope_y, x, y)), normal, t1, t2 }
 }
