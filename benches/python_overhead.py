@@ -67,7 +67,7 @@ def main() -> None:
 
     # Simulator.step from Python, n = 1, against the core's step cost (n = N in one call).
     for label, x0, thrust in [("flight (hovering)", flight, hover_thrust), ("standing, both feet", standing, np.zeros(6))]:
-        sim = hr.Simulator(p, x0, 1e-3)  # default method: semi_implicit
+        sim = hr.Simulator(p, x0, 1e-3)  # default method: verlet
 
         def loop_step() -> None:
             sim.step(u_joint, thrust)
@@ -98,6 +98,12 @@ def main() -> None:
     for n in (100, 10_000):
         xs = np.tile(standing, (n, 1))
         rows.append((f"HarpyModel.accelerations(xs), per state of a ({n}, 30) stack", per_item(lambda xs=xs: m.accelerations(xs), n, r)))
+    # The same stack on a zero slope (the same ground, the other terrain variant): a flat ground
+    # much slower than this means its evaluation computes the slope's arithmetic on garbage
+    # again (terrain.rs, `slope_plane`).
+    m_slope = hr.HarpyModel(p, terrain=hr.Terrain.slope(0.0, 0.0))
+    xs = np.tile(standing, (10_000, 1))
+    rows.append(("HarpyModel.accelerations(xs), per state of a (10000, 30) stack, on Terrain.slope(0, 0)", per_item(lambda: m_slope.accelerations(xs), 10_000, r)))
 
     print(f"CPU: {cpu_model()}; Python {platform.python_version()}; numpy {np.__version__}; harpy-rs {hr.__version__}; median of {r} rounds")
     print()

@@ -59,21 +59,40 @@ fn check_finite(field: &str, shape: &[usize], data: &[f64]) -> PyResult<()> {
 /// A single item of shape `inner` or a stack (N, *inner). Returns the values (row-major),
 /// and N for a stack.
 pub fn item_or_stack(obj: &Bound<'_, PyAny>, field: &str, inner: &[usize]) -> PyResult<(Vec<f64>, Option<usize>)> {
+    // The common case, a C-contiguous float64 ndarray, is copied without rust-numpy's borrow
+    // registry (a shared hash map that each readonly view enters and leaves: ≈ 10 % of a
+    // `Simulator.step` call from Python).
+    if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>() {
+        if arr.is_c_contiguous() {
+            let shape = arr.shape().to_vec();
+            let n = stack_len(field, &shape, inner)?;
+            // SAFETY: the GIL is held for the whole copy, so no Python code can write to the
+            // array meanwhile, and this crate never holds a mutable view of an input array.
+            let data = unsafe { arr.as_slice() }.map(<[f64]>::to_vec).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+            check_finite(field, &shape, &data)?;
+            return Ok((data, n));
+        }
+    }
     let a = as_f64(obj, field)?;
     let shape = a.shape().to_vec();
-    let n = if shape == inner {
-        None
+    let n = stack_len(field, &shape, inner)?;
+    let data = values(&a);
+    check_finite(field, &shape, &data)?;
+    Ok((data, n))
+}
+
+/// None for an item of shape `inner`, N for a stack (N, *inner); else an error naming both.
+fn stack_len(field: &str, shape: &[usize], inner: &[usize]) -> PyResult<Option<usize>> {
+    if shape == inner {
+        Ok(None)
     } else if shape.len() == inner.len() + 1 && shape[1..] == *inner {
-        Some(shape[0])
+        Ok(Some(shape[0]))
     } else {
         let mut stack = vec![0usize; inner.len() + 1];
         stack[1..].copy_from_slice(inner);
         let stack_s = shape_str(&stack).replacen('0', "N", 1);
-        return Err(input_err(field, format!("shape {} or {}", shape_str(inner), stack_s), format!("shape {}", shape_str(&shape))));
-    };
-    let data = values(&a);
-    check_finite(field, &shape, &data)?;
-    Ok((data, n))
+        Err(input_err(field, format!("shape {} or {}", shape_str(inner), stack_s), format!("shape {}", shape_str(shape))))
+    }
 }
 
 /// Exactly shape `inner` (no stack), into a fixed buffer.
