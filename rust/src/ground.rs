@@ -227,8 +227,12 @@ fn solve_small<const FEET: usize>(a: &mut [[f64; MAX_ROWS]; MAX_ROWS], b: &mut [
         if !(a[piv][col].abs() > 1e-300) {
             return false;
         }
-        a.swap(col, piv);
-        b.swap(col, piv);
+        // Only a real swap: swapping a row with itself still moves it through memory, and the
+        // wide loads of a row just written by narrow stores stall the core.
+        if piv != col {
+            a.swap(col, piv);
+            b.swap(col, piv);
+        }
         let inv = 1.0 / a[col][col];
         for row in (col + 1)..n {
             let f = a[row][col] * inv;

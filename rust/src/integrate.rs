@@ -163,13 +163,20 @@ fn foot_rows(model: &Model, x: &State, kin: &Kinematics, chol: &MassFactor, s: u
     let (d, pl) = ground::penetration(&model.terrain, &(x.p + x.r * leg.r_f));
     let rt = x.r.transpose();
     out.dirs = [pl.normal, pl.t1, pl.t2];
-    let a_rows = out.dirs.map(|dir| generalized_force(kin, Chain::Thigh(s), &leg.r_f, &(rt * dir)));
     let knee_world = x.r * leg.dr_f_dphik;
+    // Element by element: whole [f64; 10] rows moved by value (`array::map`, returned arrays)
+    // are copied with wide loads of data just written by narrow stores, which stalls the core.
+    let mut a_rows = [[0.0; 10]; 3];
+    for j in 0..3 {
+        a_rows[j] = generalized_force(kin, Chain::Thigh(s), &leg.r_f, &(rt * out.dirs[j]));
+        out.knee[j] = out.dirs[j].dot(&knee_world);
+    }
     let cols = chol.solve_many(&a_rows);
     for j in 0..3 {
-        out.a[j] = Vec10::from(a_rows[j]);
-        out.minv_at[j] = Vec10::from(cols[j]);
-        out.knee[j] = out.dirs[j].dot(&knee_world);
+        for i in 0..10 {
+            out.a[j][i] = a_rows[j][i];
+            out.minv_at[j][i] = cols[j][i];
+        }
     }
     out.spring = (-model.params.k_gp * d).max(0.0);
     out.g_self = Matrix3::from_fn(|i, j| out.a[i].dot(&out.minv_at[j]));
