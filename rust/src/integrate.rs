@@ -281,7 +281,14 @@ impl Stepper {
         let first = alpha[0].min(alpha[1]);
         if !(first > 1e-9 && first < 1.0 - 1e-9) {
             // No crossing, or one within round-off of an end of the step: no split.
-            let landings = [0, 1].map(|s| crossing[s].then(|| Landing { fraction: alpha[s], state: interpolate(x, &x1, alpha[s]) }));
+            // A loop, not `array::map`: mapping moves each ≈ 250-byte Option through stack
+            // copies on every step, crossing or not.
+            let mut landings = [None, None];
+            for s in 0..2 {
+                if crossing[s] {
+                    landings[s] = Some(Landing { fraction: alpha[s], state: interpolate(x, &x1, alpha[s]) });
+                }
+            }
             return Ok(LocatedStep { x: x1, info, landings, prepared_in_b: true });
         }
         let (h1, h2) = (first * h, (1.0 - first) * h);
