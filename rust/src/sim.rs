@@ -161,6 +161,20 @@ pub fn simulate(
     let mut x = *x0;
     let mut buf = [BodyForce::default(); MAX_ACTIVE_PUSHES];
     let mut last = StepInfo::default();
+    // The implicit methods carry the preparation at the current state from step to step (as
+    // `Simulator` and the closed loop do), instead of preparing every start state afresh.
+    let mut bufs = match stepper.method {
+        Method::Rk4 => None,
+        _ => match model.prepare(x0) {
+            Ok(prep) => Some(Box::new([prep.clone(), prep])),
+            Err(e) => {
+                traj.status = Status::Diverged;
+                traj.message = format!("t = 0 s: diverged: {e}");
+                traj.push(0.0, &x, &last.ground);
+                return traj;
+            }
+        },
+    };
     for k in 0..n_steps {
         if k % INTERRUPT_EVERY == INTERRUPT_EVERY - 1 && interrupt() {
             traj.status = Status::Interrupted;
@@ -170,7 +184,16 @@ pub fn simulate(
         }
         let t = k as f64 * dt;
         let n = active_pushes(pushes, t, dt, &mut buf);
-        match stepper.step(model, &x, &inputs(k), &buf[..n]) {
+        let stepped = match bufs.as_deref_mut() {
+            None => stepper.step(model, &x, &inputs(k), &buf[..n]),
+            Some([a, b]) => stepper.step_located(model, &x, a, b, &inputs(k), None, &buf[..n], true).map(|st| {
+                if st.prepared_in_b {
+                    std::mem::swap(a, b);
+                }
+                (st.x, st.info)
+            }),
+        };
+        match stepped {
             Ok((x1, info)) => {
                 if k % rec == 0 {
                     traj.push(t, &x, &info.ground);
