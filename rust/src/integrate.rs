@@ -122,7 +122,7 @@ pub const AUTO_CONTACT: [FootContact; 2] = [FootContact::Auto; 2];
 /// the same positions with the same factor, so a step computes these once (kept in
 /// `Prepared::contact`).
 #[derive(Debug, Clone, Copy, Default)]
-pub struct FootRows {
+struct FootRows {
     /// World directions of the rows [n, t1, t2].
     dirs: [Vector3<f64>; 3],
     /// A rows as generalized-force columns: Q̃ of a unit force along each direction; a row's

@@ -62,16 +62,16 @@ pub fn item_or_stack(obj: &Bound<'_, PyAny>, field: &str, inner: &[usize]) -> Py
     // The common case, a C-contiguous float64 ndarray, is copied without rust-numpy's borrow
     // registry (a shared hash map that each readonly view enters and leaves: ≈ 10 % of a
     // `Simulator.step` call from Python).
-    if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>() {
-        if arr.is_c_contiguous() {
-            let shape = arr.shape().to_vec();
-            let n = stack_len(field, &shape, inner)?;
-            // SAFETY: the GIL is held for the whole copy, so no Python code can write to the
-            // array meanwhile, and this crate never holds a mutable view of an input array.
-            let data = unsafe { arr.as_slice() }.map(<[f64]>::to_vec).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
-            check_finite(field, &shape, &data)?;
-            return Ok((data, n));
-        }
+    if let Ok(arr) = obj.cast::<PyArrayDyn<f64>>()
+        && arr.is_c_contiguous()
+    {
+        let shape = arr.shape().to_vec();
+        let n = stack_len(field, &shape, inner)?;
+        // SAFETY: the GIL is held for the whole copy, so no Python code can write to the array
+        // meanwhile, and this crate never holds a mutable view of an input array.
+        let data = unsafe { arr.as_slice() }.map(<[f64]>::to_vec).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+        check_finite(field, &shape, &data)?;
+        return Ok((data, n));
     }
     let a = as_f64(obj, field)?;
     let shape = a.shape().to_vec();
