@@ -25,15 +25,17 @@ def missing_x86_64_v3_flags(cpuinfo: str | None = None) -> list[str]:
         if sys.platform != "linux" or platform.machine() != "x86_64":
             return []
         try:
+            # The first core's "flags" line is enough (on a large machine the file is long).
             with open("/proc/cpuinfo", encoding="utf-8") as f:
-                cpuinfo = f.read()
+                line = next((ln for ln in f if ln.startswith("flags")), "")
         except OSError:
             return []
-    for line in cpuinfo.splitlines():
-        if line.startswith("flags"):
-            flags = set(line.partition(":")[2].split())
-            return [f for f in X86_64_V3_FLAGS if f not in flags]
-    return []
+    else:
+        line = next((ln for ln in cpuinfo.splitlines() if ln.startswith("flags")), "")
+    if not line:
+        return []
+    flags = set(line.partition(":")[2].split())
+    return [f for f in X86_64_V3_FLAGS if f not in flags]
 
 
 def check() -> None:
