@@ -4,6 +4,7 @@ says how to rebuild, not an interpreter killed by an illegal instruction."""
 
 from __future__ import annotations
 
+import platform
 import subprocess
 import sys
 
@@ -24,7 +25,7 @@ def test_flags_are_read_from_cpuinfo():
 
 def test_this_cpu_runs_this_build():
     # We are running, so the build's instruction set is one this CPU has.
-    assert hr._core.BUILD_TARGET in ("x86-64-v3", "x86-64") or hr._core.BUILD_TARGET == __import__("platform").machine()
+    assert hr._core.BUILD_TARGET in ("x86-64-v3", "x86-64", platform.machine())
     if hr._core.BUILD_TARGET == "x86-64-v3":
         assert _cpu.missing_x86_64_v3_flags() == []
 

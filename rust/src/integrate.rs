@@ -318,6 +318,44 @@ impl Stepper {
     }
 }
 
+/// The preparation at the current state and a spare buffer, for stepping on from state to
+/// state: a step leaves the preparation at its result in one of the two (Verlet's second kick
+/// makes it anyway; `semi_implicit` prepares it), and they swap so that `now` is always at the
+/// state stepped to. Boxed: a swap moves two pointers, not two preparations.
+#[derive(Debug, Clone)]
+pub struct PreparedPair {
+    now: Box<Prepared>,
+    spare: Box<Prepared>,
+}
+
+impl PreparedPair {
+    pub fn new(model: &Model, x: &State) -> Result<Self> {
+        let now = Box::new(model.prepare(x)?);
+        Ok(PreparedPair { spare: now.clone(), now })
+    }
+
+    /// The preparation at the current state.
+    pub fn now(&self) -> &Prepared {
+        &self.now
+    }
+
+    /// Prepares a state set from outside.
+    pub fn reset(&mut self, model: &Model, x: &State) -> Result<()> {
+        model.prepare_into(x, &mut self.now)
+    }
+
+    /// One step from x (`now()` at x, `Stepper::step_located` with the result prepared); then
+    /// `now()` is at the result. After a failure either buffer may be overwritten: `reset`
+    /// before stepping on.
+    pub fn step(&mut self, stepper: &Stepper, model: &Model, x: &State, u: &Inputs, ext: &[BodyForce]) -> std::result::Result<LocatedStep, StepFailure> {
+        let st = stepper.step_located(model, x, &mut self.now, &mut self.spare, u, None, ext, true)?;
+        if st.prepared_in_b {
+            std::mem::swap(&mut self.now, &mut self.spare);
+        }
+        Ok(st)
+    }
+}
+
 /// What `Stepper::step_located` returns.
 #[derive(Debug, Clone, Copy)]
 pub struct LocatedStep {
@@ -446,8 +484,9 @@ fn semi_implicit_step(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs,
 /// Störmer–Verlet, kick–drift–kick, with the contact implicit in each half kick: v½ = v + h/2 a
 /// at (x, v); x⁺ = x + h v½; v⁺ = v½ + h/2 a at x⁺. Second order (symplectic for the position
 /// forces: gravity, ground spring), against the first order of `semi_implicit_step`; the
-/// contact's damper and friction stay implicit (first order) within each half kick. One factorisation per step: `next` is prepared at x⁺ for the second kick and left
-/// prepared at the result (h̃ recomputed with v⁺), which a caller stepping on reuses.
+/// contact's damper and friction stay implicit (first order) within each half kick. One
+/// factorisation per step: `next` is prepared at x⁺ for the second kick and left prepared at the
+/// result (h̃ recomputed with v⁺), which a caller stepping on reuses.
 #[allow(clippy::too_many_arguments)]
 fn verlet_step(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2], next: &mut Prepared, out: &mut State) -> std::result::Result<StepInfo, StepFailure> {
     let mut xp = *x;
@@ -478,8 +517,9 @@ fn drift(x: &mut State, h: f64) {
 }
 
 /// The velocity update of one semi-implicit step of length h: x with its velocities replaced by
-/// v⁺ = v + h a, written to `out`, the contact implicit in v⁺ (positions copied from x). The contact rows come from
-/// `prep.contact` (filled here when missing; with a servo, whose factor differs, computed apart).
+/// v⁺ = v + h a, written to `out`, the contact implicit in v⁺ (positions copied from x). The
+/// contact rows come from `prep.contact` (filled here when missing; with a servo, whose factor
+/// differs, computed apart).
 #[allow(clippy::too_many_arguments)]
 fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2], out: &mut State) -> std::result::Result<StepInfo, StepFailure> {
     let Prepared { frame: fr, mass, chol, bias, contact } = prep;
@@ -534,8 +574,7 @@ fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option
         let rows = [&cache.feet[sides[0]], &cache.feet[sides[1]]];
         // G = A M̃⁻¹ Aᵀ by foot blocks; the start-of-step μ and the free end-of-step row
         // velocities (ṽ⁺ = ṽ + h ã) from the rows.
-        let vb = x.r.transpose() * x.pd;
-        let v0 = Vec10::from([x.w.x, x.w.y, x.w.z, vb.x, vb.y, vb.z, x.qd[0], x.qd[1], x.qd[2], x.qd[3]]);
+        let v0 = model.speeds_body(x);
         let v1 = v0 + acc * h;
         let mut g = ContactMat::zeros();
         let mut u_free = ContactVec::zeros();

@@ -3,7 +3,7 @@
 
 use crate::dynamics::{BodyForce, Inputs, Model};
 use crate::error::{HarpyError, Result};
-use crate::integrate::{Method, StepFailure, StepInfo, Stepper};
+use crate::integrate::{Method, PreparedPair, StepFailure, StepInfo, Stepper};
 use crate::state::{NX, State};
 use nalgebra::Vector3;
 
@@ -163,10 +163,10 @@ pub fn simulate(
     let mut last = StepInfo::default();
     // The implicit methods carry the preparation at the current state from step to step (as
     // `Simulator` and the closed loop do), instead of preparing every start state afresh.
-    let mut bufs = match stepper.method {
+    let mut preps = match stepper.method {
         Method::Rk4 => None,
-        _ => match model.prepare(x0) {
-            Ok(prep) => Some(Box::new([prep.clone(), prep])),
+        _ => match PreparedPair::new(model, x0) {
+            Ok(pair) => Some(pair),
             Err(e) => {
                 traj.status = Status::Diverged;
                 traj.message = format!("t = 0 s: diverged: {e}");
@@ -184,14 +184,9 @@ pub fn simulate(
         }
         let t = k as f64 * dt;
         let n = active_pushes(pushes, t, dt, &mut buf);
-        let stepped = match bufs.as_deref_mut() {
+        let stepped = match preps.as_mut() {
             None => stepper.step(model, &x, &inputs(k), &buf[..n]),
-            Some([a, b]) => stepper.step_located(model, &x, a, b, &inputs(k), None, &buf[..n], true).map(|st| {
-                if st.prepared_in_b {
-                    std::mem::swap(a, b);
-                }
-                (st.x, st.info)
-            }),
+            Some(pair) => pair.step(stepper, model, &x, &inputs(k), &buf[..n]).map(|st| (st.x, st.info)),
         };
         match stepped {
             Ok((x1, info)) => {
@@ -231,17 +226,17 @@ pub struct SimulatorCore {
     pub last: StepInfo,
     pub status: Status,
     pub message: String,
-    /// The preparation (kinematics, factorised M̃, h̃) at `cache_x`, and a scratch buffer: a
-    /// step leaves it at its result, so the next step (from the same state) skips it. Any
-    /// other x (set from outside) is prepared afresh.
-    cache: Box<(State, [Prepared; 2], usize)>,
+    /// The preparation (kinematics, factorised M̃, h̃) at `prepared_x`: a step leaves it at its
+    /// result, so the next step (from the same state) skips it. Any other x (set from outside)
+    /// is prepared afresh.
+    preps: PreparedPair,
+    prepared_x: State,
 }
 
 impl SimulatorCore {
     pub fn new(model: Model, x0: State, dt: f64, method: Method) -> Result<Self> {
-        let prep = model.prepare(&x0)?;
-        let cache = Box::new((x0, [prep.clone(), prep], 0));
-        Ok(SimulatorCore { model, stepper: Stepper::new(method, dt)?, x: x0, k: 0, last: StepInfo::default(), status: Status::Ok, message: String::new(), cache })
+        let preps = PreparedPair::new(&model, &x0)?;
+        Ok(SimulatorCore { model, stepper: Stepper::new(method, dt)?, x: x0, k: 0, last: StepInfo::default(), status: Status::Ok, message: String::new(), preps, prepared_x: x0 })
     }
 
     /// One step from `self.x` through the cache.
@@ -249,26 +244,21 @@ impl SimulatorCore {
         if self.stepper.method == Method::Rk4 {
             return self.stepper.step(&self.model, &self.x, u, ext);
         }
-        let (cx, bufs, cur) = &mut *self.cache;
-        let (first, second) = bufs.split_at_mut(1);
-        let (a, b) = if *cur == 0 { (&mut first[0], &mut second[0]) } else { (&mut second[0], &mut first[0]) };
-        if *cx != self.x {
-            self.model.prepare_into(&self.x, a).map_err(|e| StepFailure::Diverged(e.to_string()))?;
-            *cx = self.x;
+        if self.prepared_x != self.x {
+            self.preps.reset(&self.model, &self.x).map_err(|e| StepFailure::Diverged(e.to_string()))?;
+            self.prepared_x = self.x;
         }
-        let st = match self.stepper.step_located(&self.model, &self.x, a, b, u, None, ext, true) {
-            Ok(st) => st,
-            Err(fail) => {
-                // A failed step may have overwritten either buffer: forget the cache.
-                cx.p.x = f64::NAN;
-                return Err(fail);
+        match self.preps.step(&self.stepper, &self.model, &self.x, u, ext) {
+            Ok(st) => {
+                self.prepared_x = st.x;
+                Ok((st.x, st.info))
             }
-        };
-        if st.prepared_in_b {
-            *cur = 1 - *cur;
+            Err(fail) => {
+                // A failed step may have overwritten either buffer: forget the preparation.
+                self.prepared_x.p.x = f64::NAN;
+                Err(fail)
+            }
         }
-        *cx = st.x;
-        Ok((st.x, st.info))
     }
 
     pub fn time(&self) -> f64 {
@@ -314,7 +304,6 @@ impl SimulatorCore {
 // ---- closed loop -----------------------------------------------------------------------------
 
 use crate::control::{Controller, ControllerConfig};
-use crate::dynamics::Prepared;
 use crate::record::{SummaryAccumulator, Touchdown, WalkRecord, reduced_state};
 
 /// Settings of one closed-loop run that are not the controller's.
@@ -345,9 +334,8 @@ pub struct ClosedLoop<'m> {
     pub stepper: Stepper,
     pub ctrl: Controller,
     pub x: State,
-    /// Kinematics and mass matrix at x, and a second buffer for the next state.
-    prep: Box<Prepared>,
-    next: Box<Prepared>,
+    /// Kinematics, factorised mass matrix and h̃ at x (shared with the controller).
+    preps: PreparedPair,
     /// Controller ticks done.
     pub k: usize,
     n_sub: usize,
@@ -384,7 +372,7 @@ impl<'m> ClosedLoop<'m> {
             return Err(HarpyError::input("dt", format!("a divisor of the controller period control_dt = {}", cfg.control_dt), dt));
         }
         let ctrl = Controller::new(*cfg, model, x0)?;
-        let prep = Box::new(model.prepare(x0)?);
+        let preps = PreparedPair::new(model, x0)?;
         let idle = crate::control::TickOutput {
             inputs: Inputs::default(),
             thrust: Default::default(),
@@ -394,8 +382,8 @@ impl<'m> ClosedLoop<'m> {
             phase: ctrl.phase,
             step_ended: false,
         };
-        let report = TickReport { out: idle, x: *x0, kin: prep.frame.kin, applied: [Vector3::zeros(); 2] };
-        Ok(ClosedLoop { model, stepper, ctrl, x: *x0, next: prep.clone(), prep, k: 0, n_sub, last_ground: [Vector3::zeros(); 2], report })
+        let report = TickReport { out: idle, x: *x0, kin: preps.now().frame.kin, applied: [Vector3::zeros(); 2] };
+        Ok(ClosedLoop { model, stepper, ctrl, x: *x0, preps, k: 0, n_sub, last_ground: [Vector3::zeros(); 2], report })
     }
 
     /// What the last tick did (its start state, the controller's output, the forces applied);
@@ -411,13 +399,13 @@ impl<'m> ClosedLoop<'m> {
 
     /// Kinematics at the current state.
     pub fn kinematics(&self) -> &crate::kinematics::Kinematics {
-        &self.prep.frame.kin
+        &self.preps.now().frame.kin
     }
 
     /// Replaces the robot state (keeps the controller), refreshing the cache.
     pub fn set_state(&mut self, x: &State) -> Result<()> {
         self.x = *x;
-        self.model.prepare_into(x, &mut self.prep)?;
+        self.preps.reset(self.model, x)?;
         Ok(())
     }
 
@@ -428,9 +416,9 @@ impl<'m> ClosedLoop<'m> {
         let model = self.model;
         let t = self.time();
         let h = self.stepper.dt;
-        self.report.out = self.ctrl.tick(model, &self.x, &self.prep, t, &self.last_ground);
+        self.report.out = self.ctrl.tick(model, &self.x, self.preps.now(), t, &self.last_ground);
         self.report.x = self.x;
-        self.report.kin = self.prep.frame.kin;
+        self.report.kin = self.preps.now().frame.kin;
         let inputs = self.report.out.inputs;
         let mut buf = [BodyForce::default(); MAX_ACTIVE_PUSHES];
         for j in 0..self.n_sub {
@@ -457,10 +445,7 @@ impl<'m> ClosedLoop<'m> {
     /// (`Stepper::step_located`). Returns the ground forces applied, averaged over the step.
     fn advance(&mut self, u: &Inputs, ext: &[BodyForce], ts: f64, on_touchdown: &mut dyn FnMut(&Touchdown, &State)) -> std::result::Result<[Vector3<f64>; 2], StepFailure> {
         let model = self.model;
-        let st = self.stepper.step_located(model, &self.x, &mut self.prep, &mut self.next, u, None, ext, true)?;
-        if st.prepared_in_b {
-            std::mem::swap(&mut self.prep, &mut self.next);
-        }
+        let st = self.preps.step(&self.stepper, model, &self.x, u, ext)?;
         for (s, landing) in st.landings.iter().enumerate() {
             if let Some(l) = landing {
                 let pf = model.points(&l.state).legs[s].foot;
@@ -473,7 +458,7 @@ impl<'m> ClosedLoop<'m> {
 
     /// The controller's fall test at the current state.
     pub fn fallen(&self) -> Option<String> {
-        self.ctrl.fallen(self.model, &self.x, &self.prep, self.time())
+        self.ctrl.fallen(self.model, &self.x, self.preps.now(), self.time())
     }
 }
 

@@ -181,10 +181,11 @@ fn states(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<(Vec<State>, Option<u
     for (i, chunk) in data.chunks_exact(NX).enumerate() {
         match State::from_slice(field, chunk) {
             Ok(x) => out.push(x),
-            // The row's name is formatted only for the message (not per state: a stack of
-            // 10,000 would pay 10,000 allocations).
-            Err(_) if n.is_some() => return State::from_slice(&format!("{field}[{i}]"), chunk).map(|_| (Vec::new(), n)).py(),
-            Err(e) => return Err(e).py(),
+            Err(e) => {
+                // A stack's message names the row, formatted only here (not once per state).
+                let e = if n.is_some() { State::from_slice(&format!("{field}[{i}]"), chunk).err().unwrap_or(e) } else { e };
+                return Err(e).py();
+            }
         }
     }
     Ok((out, n))
