@@ -448,8 +448,7 @@ def write_walk_model(p: hr.Params, tmp: Path, integ: str, dt: float) -> Path:
 def mj_walk(p: hr.Params, cfg: hr.ControllerConfig, x0: np.ndarray, path: Path, horizon: float, record: bool = True, step: bool = True) -> dict[str, Any]:
     """Our WalkController driving MuJoCo from a Python loop, one tick per control period.
 
-    State: qpos/qvel → our x (the same formulas as export.from_mujoco, inlined: the general
-    converter costs ≈ 80 µs per call), shifted down by the foot radius so that the controller
+    State: qpos/qvel → our x (`export.from_mujoco`), shifted down by the foot radius so that the controller
     sees its point feet on z = 0. Ground input: MuJoCo's contact forces on the foot spheres,
     world frame, from the last step. Hips: motors, ctrl = u_joint[:4]. Knees: the acceleration
     command is integrated as our massless knee integrates it, and the position servo's target
@@ -476,21 +475,14 @@ def mj_walk(p: hr.Params, cfg: hr.ControllerConfig, x0: np.ndarray, path: Path, 
     g = np.zeros(6)
     r_foot, dt_c = FOOT_RADIUS, cfg.control_dt
     n = int(round(horizon / dt_c))
-    rec: dict[str, list[Any]] = {"x": [], "phase": [], "ground": [], "thrust": [], "raw": [], "knee_ref": []}
-    mj_step, contact_force, clock = mujoco.mj_step, mujoco.mj_contactForce, time.perf_counter
+    rec: dict[str, list[Any]] = {"x": [], "phase": [], "ground": [], "thrust": [], "knee_ref": []}
+    mj_step, contact_force, clock, from_mujoco = mujoco.mj_step, mujoco.mj_contactForce, time.perf_counter, ex.from_mujoco
     status, message, t_step, done = "ok", "", 0.0, 0
     wall = clock()
     for k in range(n):
-        q = qpos.tolist()
-        v = qvel.tolist()
-        w, a, b, c = q[3:7]
-        s = 1.0 / math.sqrt(w * w + a * a + b * b + c * c)
-        w, a, b, c = w * s, a * s, b * s, c * s
-        r = [1 - 2 * (b * b + c * c), 2 * (a * b - w * c), 2 * (a * c + w * b),
-             2 * (a * b + w * c), 1 - 2 * (a * a + c * c), 2 * (b * c - w * a),
-             2 * (a * c - w * b), 2 * (b * c + w * a), 1 - 2 * (a * a + b * b)]
-        x = np.array(r + [q[0], q[1], q[2] - r_foot, q[7], q[10], q[8], q[11], q[9], q[12],
-                          v[3], v[4], v[5], v[0], v[1], v[2], v[6], v[9], v[7], v[10], v[8], v[11]])
+        x = from_mujoco(qpos, qvel)
+        x[11] -= r_foot
+        r = x[:9].tolist()
         t = k * dt_c
         if k:
             why = fallen(x, t)
@@ -505,7 +497,6 @@ def mj_walk(p: hr.Params, cfg: hr.ControllerConfig, x0: np.ndarray, path: Path, 
             rec["phase"].append(ctrl.phase)
             rec["ground"].append(g)
             rec["thrust"].append(ut)
-            rec["raw"].append((q, v))
             rec["knee_ref"].append(tuple(kr))
         # Σ (R lt_i) × f_i, lt of the right thruster mirrored (y → −y).
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
@@ -540,8 +531,7 @@ def mj_walk(p: hr.Params, cfg: hr.ControllerConfig, x0: np.ndarray, path: Path, 
     wall = clock() - wall
     out: dict[str, Any] = {"wall": wall, "t_step": t_step, "ticks": done, "status": status, "message": message, "steps": ctrl.steps,
                            "mass": float(sum(model.body_mass))}
-    out |= {k: np.array(vv) for k, vv in rec.items() if k != "raw"}
-    out["raw"] = rec["raw"]
+    out |= {k: np.array(vv) for k, vv in rec.items()}
     return out
 
 
@@ -631,13 +621,6 @@ def walk_anchor(p: hr.Params, tmp: Path, rounds: int, quick: bool) -> dict[str, 
         mj_runs[integ] = mj_walk(p, cfg, x0, write_walk_model(p, tmp, integ, 1e-3), horizon)
     for i, h in ((1, dt_ref), (2, 2 * dt_ref)):
         mj_runs[f"ref{i}"] = mj_walk(p, cfg, x0, write_walk_model(p, tmp, "RK4", h), horizon)
-    conv = 0.0
-    for integ in ("implicitfast", "RK4"):
-        r = mj_runs[integ]
-        xe = np.array([ex.from_mujoco(q, v) for q, v in r["raw"]])
-        xe[:, 11] -= FOOT_RADIUS
-        conv = max(conv, float(np.max(np.abs(xe - r["x"]))))
-    check(conv < 1e-12, f"the loop's inlined state conversion == export.from_mujoco: max |dx| {conv:.1e}")
     for name, r in mj_runs.items():
         status[f"mj_{name}"] = (r["status"], r["steps"])
         met[f"mj_{name}"] = walk_metrics(m, r["x"], r["phase"], dt_c)
@@ -813,8 +796,7 @@ def render_walk(wk: dict[str, Any]) -> list[str]:
         f"exported MJCF with the servo knee (`knee=\"servo\"`: {KNEE['lower_leg_mass'] * 1e3:g} g at each foot, "
         f"{KNEE['knee_armature']:g} kg·m² armature, position servo {KNEE['knee_kp']:g} N·m/rad, critically damped) driven "
         "by the same `hr.WalkController` once per step: our state from "
-        "qpos/qvel (`export.from_mujoco`'s formulas inlined — checked equal — since the general converter costs "
-        "≈ 80 µs a call), feet shifted down by the foot radius; ground input = MuJoCo's contact forces on the foot "
+        "qpos/qvel by `export.from_mujoco` (≈ 0.5 µs a call), feet shifted down by the foot radius; ground input = MuJoCo's contact forces on the foot "
         "spheres in the world frame; hip torques to the motors; the knee's acceleration command integrated as our "
         "massless knee integrates it and given to the servo as its target, plus velocity and inertia feed-forward "
         f"(MuJoCo's kv damps q̇, not q̇ − q̇_ref) — the knees then follow within {lag * 1e3:.1f} mrad, i.e. "

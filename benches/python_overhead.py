@@ -5,7 +5,8 @@ Measures, as medians over several rounds:
 * ``Simulator.step(u_joint, u_thrust)`` with n = 1, called from a Python loop (the cost a
   Python controller pays per step), against ``step(n=N)`` / N (the core's own step cost in the
   same process), for the default semi-implicit method in flight and standing on both feet;
-* ``HarpyModel.accelerations`` for one state per call and per state of an (N, 30) stack.
+* ``HarpyModel.accelerations`` for one state per call and per state of an (N, 30) stack;
+* the MuJoCo/Pinocchio state converters of ``harpy_rs.export``, one state per call.
 
 Run:  python benches/python_overhead.py [--rounds 7]
 Prints a markdown table for docs/benchmarks.md. Nothing here is a test: numbers drift with the
@@ -104,6 +105,15 @@ def main() -> None:
     m_slope = hr.HarpyModel(p, terrain=hr.Terrain.slope(0.0, 0.0))
     xs = np.tile(standing, (10_000, 1))
     rows.append(("HarpyModel.accelerations(xs), per state of a (10000, 30) stack, on Terrain.slope(0, 0)", per_item(lambda: m_slope.accelerations(xs), 10_000, r)))
+
+    # The converters a Python loop driving MuJoCo or Pinocchio calls every step.
+    from harpy_rs import export as ex
+
+    qpos, qvel = ex.to_mujoco(standing)
+    rows.append(("export.to_mujoco(x), one state per call", per_call(lambda: ex.to_mujoco(standing), 20_000, r)))
+    rows.append(("export.from_mujoco(qpos, qvel), one state per call", per_call(lambda: ex.from_mujoco(qpos, qvel), 20_000, r)))
+    q, v = ex.to_pinocchio(standing)
+    rows.append(("export.from_pinocchio(q, v), one state per call", per_call(lambda: ex.from_pinocchio(q, v), 20_000, r)))
 
     print(f"CPU: {cpu_model()}; Python {platform.python_version()}; numpy {np.__version__}; harpy-rs {hr.__version__}; median of {r} rounds")
     print()

@@ -362,3 +362,76 @@ def test_converter_shape_errors() -> None:
         ex.from_mujoco(np.zeros((3, 13)), np.zeros((2, 12)))
     with pytest.raises(hr.InvalidInputError, match="quaternion"):
         ex.quaternion_to_rotation([0, 0, 0, 0])
+
+
+def test_converters_give_a_stack_exactly_its_rows() -> None:
+    """One implementation (the Rust core) for single states and stacks: a stack's result is, bit
+    for bit, its rows converted one at a time."""
+    rng = np.random.default_rng(6)
+    xs = np.stack([random_state(rng) for _ in range(8)])
+    a = rng.normal(size=(8, 12))
+    for knee in (True, False):
+        for to, back, acc_to, acc_back in (
+            (ex.to_mujoco, ex.from_mujoco, ex.accel_to_mujoco, ex.accel_from_mujoco),
+            (ex.to_pinocchio, ex.from_pinocchio, ex.accel_to_pinocchio, ex.accel_from_pinocchio),
+        ):
+            q, v = to(xs, knee=knee)
+            kq = {} if knee else {"knee_angle": xs[:, 16:18], "knee_rate": xs[:, 28:30]}
+            x_back = back(q, v, **kq)
+            acc = acc_to(xs, a, knee=knee)
+            a_back = acc_back(q, v, acc, **({} if knee else {"knee_accel": a[:, 10:]}))
+            for i in range(len(xs)):
+                qi, vi = to(xs[i], knee=knee)
+                assert np.array_equal(qi, q[i]) and np.array_equal(vi, v[i])
+                kqi = {} if knee else {"knee_angle": xs[i, 16:18], "knee_rate": xs[i, 28:30]}
+                assert np.array_equal(back(qi, vi, **kqi), x_back[i])
+                assert np.array_equal(acc_to(xs[i], a[i], knee=knee), acc[i])
+                ka = {} if knee else {"knee_accel": a[i, 10:]}
+                assert np.array_equal(acc_back(qi, vi, acc[i], **ka), a_back[i])
+    r = xs[:, :9].reshape(-1, 3, 3)
+    quats = ex.rotation_to_quaternion(r)
+    assert all(np.array_equal(ex.rotation_to_quaternion(r[i]), quats[i]) for i in range(len(r)))
+    # Any leading shape, as numpy users expect.
+    assert ex.rotation_to_quaternion(r.reshape(2, 4, 3, 3)).shape == (2, 4, 4)
+    assert np.array_equal(ex.quaternion_to_rotation(quats.reshape(2, 4, 4)).reshape(-1, 3, 3), ex.quaternion_to_rotation(quats))
+
+
+def test_converters_refuse_bad_states_naming_the_field() -> None:
+    x = hr.standing_state(hr.Params.default())
+    bad_r = x.copy()
+    bad_r[0] = 1.2  # R_B no longer orthonormal
+    with pytest.raises(hr.InvalidInputError, match=r"x\[0:9\] \(R_B\)"):
+        ex.to_mujoco(bad_r)
+    nan = x.copy()
+    nan[20] = np.nan
+    with pytest.raises(hr.InvalidInputError, match=r"x\[20\]"):
+        ex.to_pinocchio(nan)
+    with pytest.raises(hr.InvalidInputError, match=r"x\[1, 20\]"):
+        ex.to_mujoco(np.stack([x, nan]))  # the row is named
+    qpos, qvel = ex.to_mujoco(x)
+    zero = qpos.copy()
+    zero[3:7] = 0.0
+    with pytest.raises(hr.InvalidInputError, match="qpos.*quaternion"):
+        ex.from_mujoco(zero, qvel)
+    qpos[3:7] *= 3.0  # not unit: normalised
+    np.testing.assert_allclose(ex.from_mujoco(qpos, qvel), x, atol=1e-15)
+    with pytest.raises(hr.InvalidInputError, match="qacc"):
+        ex.accel_from_mujoco(qpos, qvel, np.zeros(11))
+    with pytest.raises(hr.InvalidInputError, match="a"):
+        ex.accel_to_pinocchio(np.stack([x, x]), np.zeros(12))  # one a for a stack of two
+    q, v = ex.to_pinocchio(np.stack([x, x]), knee=False)
+    with pytest.raises(hr.InvalidInputError, match="knee_angle"):
+        ex.from_pinocchio(q, v, knee_angle=np.zeros((3, 2)))
+    with pytest.raises(hr.InvalidInputError, match="knee_rate"):
+        ex.from_pinocchio(q, v, knee_angle=0.3, knee_rate=np.nan)
+
+
+def test_knee_inputs_take_any_scalar_kind() -> None:
+    x = hr.standing_state(hr.Params.default())
+    q, v = ex.to_mujoco(x, knee=False)
+    for k in (0.3, np.float64(0.3), np.array(0.3), [0.3, 0.3], np.array([0.3, 0.3])):
+        assert hr.state.unpack(ex.from_mujoco(q, v, knee_angle=k))["phi_k"].tolist() == [0.3, 0.3]
+    for k in (1, np.int64(1), np.float32(1.0)):
+        assert hr.state.unpack(ex.from_mujoco(q, v, knee_angle=k))["phi_k"].tolist() == [1.0, 1.0]
+    with pytest.raises(hr.InvalidInputError, match="knee_angle"):
+        ex.from_mujoco(q, v, knee_angle=[0.3])

@@ -51,6 +51,12 @@ __all__ = [
     "controller_defaults",
     "simulate_batch_raw",
     "limit_cycle_raw",
+    "state_to_tool",
+    "state_from_tool",
+    "accel_to_tool",
+    "accel_from_tool",
+    "rotation_to_quaternion",
+    "quaternion_to_rotation",
     "effective_gravity",
     "thrust_acceleration",
     "orbital_energy",
@@ -679,6 +685,28 @@ def standing_state(params: Params | None = None, phi_k: float = ..., clearance: 
     URDF zero pose, 0.4398), hips chosen so that the whole-robot CoM is exactly above the line
     through the feet, soles ``clearance`` m above the terrain (use −m g / (2 k_gp) for the
     static sink of the ground)."""
+
+# ---- layout converters (harpy_rs.export wraps these) -----------------------------------------
+
+def state_to_tool(x: ArrayLike, tool: Literal["mujoco", "pinocchio"], knee: bool = True) -> tuple[_F64, _F64]:
+    """(qpos, qvel) or (q, v) of the exported model from state(s) (30,) or (N, 30)."""
+
+def state_from_tool(
+    q: ArrayLike, v: ArrayLike, tool: Literal["mujoco", "pinocchio"], knee_angle: ArrayLike | None = None, knee_rate: ArrayLike | None = None
+) -> _F64:
+    """State(s) from the tool's (q, v); knee-less layouts need ``knee_angle``."""
+
+def accel_to_tool(x: ArrayLike, a: ArrayLike, tool: Literal["mujoco", "pinocchio"], knee: bool = True) -> _F64:
+    """The tool's acceleration (qacc or v̇) from our a (12) at x."""
+
+def accel_from_tool(q: ArrayLike, v: ArrayLike, acc: ArrayLike, tool: Literal["mujoco", "pinocchio"], knee_accel: ArrayLike | None = None) -> _F64:
+    """Our a (12) from the tool's acceleration at its (q, v)."""
+
+def rotation_to_quaternion(r: ArrayLike) -> _F64:
+    """Unit quaternions [w, x, y, z] (w >= 0) of rotations (3, 3) or (N, 3, 3)."""
+
+def quaternion_to_rotation(q: ArrayLike) -> _F64:
+    """Rotations of quaternions [w, x, y, z] (4,) or (N, 4), normalised first."""
 
 def controller_defaults() -> dict[str, float]:
     """The walking controller's default settings, field → value (``first_swing`` an int); the

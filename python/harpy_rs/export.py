@@ -22,7 +22,7 @@ the thigh frame, so a revolute joint about −y at the circle's centre, turned b
 l4(φ_k) = [−l4a cos φ_k, 0, −(l4b + l4a sin φ_k)] exactly (as kinematics; the crank carries no
 mass). Thrusters are frames/sites ``thruster_l``/``thruster_r`` at lt.
 
-State converters (numpy only, single states (30,) or stacks (N, 30))::
+State converters (in the Rust core; single states (30,) or stacks (N, 30))::
 
     qpos, qvel = to_mujoco(x)              # [p_B, qw qx qy qz, joints], [ṗ_B (world), ω_B^B, rates]
     x = from_mujoco(qpos, qvel)
@@ -39,7 +39,6 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
@@ -48,7 +47,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from .state import SIZE, slice_of
+from .state import slice_of
 
 __all__ = [
     "JOINTS",
@@ -488,33 +487,9 @@ def rotation_to_quaternion(r: ArrayLike) -> NDArray[np.float64]:
     m = np.asarray(r, dtype=float)
     if m.shape[-2:] != (3, 3):
         raise _err("R", "shape (3, 3) or (N, 3, 3)", m.shape)
-    lead = m.shape[:-2]
-    m = m.reshape(-1, 3, 3)
-    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
-    cand = np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
-    pick = np.argmax(cand, axis=1)
-    q = np.empty((m.shape[0], 4))
-    for k in range(4):
-        sel = pick == k
-        if not np.any(sel):
-            continue
-        a = m[sel]
-        if k == 0:
-            s = 2.0 * np.sqrt(1.0 + tr[sel])
-            q[sel] = np.stack([0.25 * s, (a[:, 2, 1] - a[:, 1, 2]) / s, (a[:, 0, 2] - a[:, 2, 0]) / s, (a[:, 1, 0] - a[:, 0, 1]) / s], axis=1)
-        else:
-            i = k - 1
-            j, l = (i + 1) % 3, (i + 2) % 3
-            s = 2.0 * np.sqrt(1.0 + a[:, i, i] - a[:, j, j] - a[:, l, l])
-            v = np.empty((a.shape[0], 4))
-            v[:, 0] = (a[:, l, j] - a[:, j, l]) / s
-            v[:, 1 + i] = 0.25 * s
-            v[:, 1 + j] = (a[:, j, i] + a[:, i, j]) / s
-            v[:, 1 + l] = (a[:, l, i] + a[:, i, l]) / s
-            q[sel] = v
-    q *= np.where(q[:, :1] < 0.0, -1.0, 1.0)
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    return q.reshape(lead + (4,))
+    if m.ndim == 2:
+        return _core.rotation_to_quaternion(m)
+    return _core.rotation_to_quaternion(m.reshape(-1, 3, 3)).reshape(m.shape[:-2] + (4,))
 
 
 def quaternion_to_rotation(q: ArrayLike) -> NDArray[np.float64]:
@@ -522,126 +497,31 @@ def quaternion_to_rotation(q: ArrayLike) -> NDArray[np.float64]:
     a = np.asarray(q, dtype=float)
     if a.shape[-1:] != (4,):
         raise _err("quaternion", "shape (4,) or (N, 4)", a.shape)
-    n = np.linalg.norm(a, axis=-1, keepdims=True)
-    if np.any(n == 0.0) or not np.all(np.isfinite(a)):
-        raise _err("quaternion", "finite, non-zero quaternions", a)
-    w, x, y, z = np.moveaxis(a / n, -1, 0)
-    r = np.stack(
-        [
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-        ],
-        axis=-1,
-    )
-    return r.reshape(a.shape[:-1] + (3, 3))
+    if a.ndim == 1:
+        return _core.quaternion_to_rotation(a)
+    return _core.quaternion_to_rotation(a.reshape(-1, 4)).reshape(a.shape[:-1] + (3, 3))
 
 
 # ---------------------------------------------------------------------------------------------
-# state converters
-
-_I_R, _I_P, _I_G, _I_H, _I_K = (slice_of(n) for n in ("R_B", "p_B", "gamma_h", "phi_h", "phi_k"))
-_I_W, _I_V, _I_GD, _I_HD, _I_KD = (slice_of(n) for n in ("omega_B", "v_B", "gamma_h_dot", "phi_h_dot", "phi_k_dot"))
-
-
-def _states(x: ArrayLike) -> tuple[NDArray[np.float64], bool]:
-    a = np.asarray(x, dtype=float)
-    if a.ndim not in (1, 2) or a.shape[-1] != SIZE:
-        raise _err("x", f"shape ({SIZE},) or (N, {SIZE})", a.shape)
-    return a.reshape(-1, SIZE), a.ndim == 1
-
-
-def _joint_block(pos: NDArray[np.float64], gamma: slice, phi: slice, knee: slice | None) -> NDArray[np.float64]:
-    """[γ_L, φ_hL, (φ_kL), γ_R, φ_hR, (φ_kR)] from the state's grouped-by-kind layout."""
-    cols = []
-    for s in range(2):
-        cols += [pos[:, gamma][:, s], pos[:, phi][:, s]]
-        if knee is not None:
-            cols.append(pos[:, knee][:, s])
-    return np.stack(cols, axis=1)
-
-
-def _split_joints(j: NDArray[np.float64], knee: bool) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
-    k = 3 if knee else 2
-    g = j[:, [0, k]]
-    h = j[:, [1, k + 1]]
-    kk = j[:, [2, 5]] if knee else None
-    return g, h, kk
-
-
-def _rows(a: ArrayLike, field: str, sizes: Sequence[int]) -> tuple[NDArray[np.float64], bool]:
-    v = np.asarray(a, dtype=float)
-    if v.ndim not in (1, 2) or v.shape[-1] not in sizes:
-        raise _err(field, f"shape (n,) or (N, n) with n in {tuple(sizes)}", v.shape)
-    return v.reshape(-1, v.shape[-1]), v.ndim == 1
-
-
-def _knee_fill(knee_value: ArrayLike | None, n: int, field: str, default: float | None) -> NDArray[np.float64]:
-    if knee_value is None:
-        if default is None:
-            raise _err(field, "the knee angles (left, right) for a model without knee joints", None)
-        return np.full((n, 2), default)
-    a = np.asarray(knee_value, dtype=float)
-    if a.shape in ((), (2,)):
-        return np.broadcast_to(a, (n, 2)).astype(float)
-    if a.shape == (n, 2):
-        return a
-    raise _err(field, f"a scalar, (2,) or ({n}, 2)", a.shape)
+# state and acceleration converters (in the Rust core, rust/src/convert.rs: one state or a stack
+# per call, about a microsecond for one state)
 
 
 def to_mujoco(x: ArrayLike, knee: bool = True) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(qpos, qvel) of the exported MJCF from our state(s).
+    """(qpos, qvel) of the exported MJCF from our state(s) (30,) or (N, 30).
 
     qpos = [p_B, qw, qx, qy, qz, joints], qvel = [ṗ_B (world), ω_B^B (body), joint rates] with the
     joints in :data:`JOINTS` order (:data:`JOINTS_NO_KNEE` with ``knee=False``, for ``knee="fixed"``).
+    The states are checked as everywhere (finite, R_B orthonormal).
     """
-    xs, single = _states(x)
-    quat = rotation_to_quaternion(xs[:, _I_R].reshape(-1, 3, 3))
-    kn = _I_K if knee else None
-    knd = _I_KD if knee else None
-    qpos = np.concatenate([xs[:, _I_P], quat, _joint_block(xs, _I_G, _I_H, kn)], axis=1)
-    qvel = np.concatenate([xs[:, _I_V], xs[:, _I_W], _joint_block(xs, _I_GD, _I_HD, knd)], axis=1)
-    return (qpos[0], qvel[0]) if single else (qpos, qvel)
-
-
-def _assemble(r: NDArray[np.float64], p: NDArray[np.float64], w: NDArray[np.float64], pd: NDArray[np.float64],
-              jq: NDArray[np.float64], jv: NDArray[np.float64], knee: bool,
-              knee_angle: ArrayLike | None, knee_rate: ArrayLike | None) -> NDArray[np.float64]:
-    n = r.shape[0]
-    x = np.zeros((n, SIZE))
-    x[:, _I_R] = r.reshape(n, 9)
-    x[:, _I_P] = p
-    g, h, k = _split_joints(jq, knee)
-    gd, hd, kd = _split_joints(jv, knee)
-    x[:, _I_G], x[:, _I_H] = g, h
-    x[:, _I_W], x[:, _I_V] = w, pd
-    x[:, _I_GD], x[:, _I_HD] = gd, hd
-    if knee:
-        assert k is not None and kd is not None
-        x[:, _I_K], x[:, _I_KD] = k, kd
-    else:
-        x[:, _I_K] = _knee_fill(knee_angle, n, "knee_angle", None)
-        x[:, _I_KD] = _knee_fill(knee_rate, n, "knee_rate", 0.0)
-    return x
-
-
-def _check_pair(q: ArrayLike, v: ArrayLike, names: tuple[str, str]) -> tuple[NDArray[np.float64], NDArray[np.float64], bool, bool]:
-    qa, single = _rows(q, names[0], (13, 11))
-    va, single_v = _rows(v, names[1], (12, 10))
-    knee = qa.shape[1] == 13
-    if single != single_v or qa.shape[0] != va.shape[0] or va.shape[1] != (12 if knee else 10):
-        raise _err(f"{names[0]}, {names[1]}", "matching shapes ((13,), (12,)) or ((11,), (10,)), or stacks of them", (np.shape(q), np.shape(v)))
-    return qa, va, knee, single
+    return _core.state_to_tool(x, "mujoco", knee)
 
 
 def from_mujoco(qpos: ArrayLike, qvel: ArrayLike, knee_angle: ArrayLike | None = None, knee_rate: ArrayLike | None = None) -> NDArray[np.float64]:
     """Our state(s) from MuJoCo (qpos, qvel) of the exported model. Without knee joints
     (qpos of 11, ``knee="fixed"``) the knee angles come from ``knee_angle`` (scalar, (2,) or
-    (N, 2)) and the rates from ``knee_rate`` (default 0)."""
-    qa, va, knee, single = _check_pair(qpos, qvel, ("qpos", "qvel"))
-    r = quaternion_to_rotation(qa[:, 3:7])
-    x = _assemble(r, qa[:, 0:3], va[:, 3:6], va[:, 0:3], qa[:, 7:], va[:, 6:], knee, knee_angle, knee_rate)
-    return x[0] if single else x
+    (N, 2)) and the rates from ``knee_rate`` (default 0). The quaternion is normalised."""
+    return _core.state_from_tool(qpos, qvel, "mujoco", knee_angle, knee_rate)
 
 
 def to_pinocchio(x: ArrayLike, knee: bool = True) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -651,99 +531,36 @@ def to_pinocchio(x: ArrayLike, knee: bool = True) -> tuple[NDArray[np.float64], 
     velocities of the base frame, whose origin is p_B), joints in :data:`JOINTS` order
     (:data:`JOINTS_NO_KNEE` with ``knee=False``, for the knee-locked model).
     """
-    xs, single = _states(x)
-    r = xs[:, _I_R].reshape(-1, 3, 3)
-    wxyz = rotation_to_quaternion(r)
-    xyzw = np.concatenate([wxyz[:, 1:], wxyz[:, :1]], axis=1)
-    v_lin = np.einsum("nji,nj->ni", r, xs[:, _I_V])
-    kn = _I_K if knee else None
-    knd = _I_KD if knee else None
-    q = np.concatenate([xs[:, _I_P], xyzw, _joint_block(xs, _I_G, _I_H, kn)], axis=1)
-    v = np.concatenate([v_lin, xs[:, _I_W], _joint_block(xs, _I_GD, _I_HD, knd)], axis=1)
-    return (q[0], v[0]) if single else (q, v)
+    return _core.state_to_tool(x, "pinocchio", knee)
 
 
 def from_pinocchio(q: ArrayLike, v: ArrayLike, knee_angle: ArrayLike | None = None, knee_rate: ArrayLike | None = None) -> NDArray[np.float64]:
     """Our state(s) from Pinocchio (q, v) of the exported URDF with a free-flyer root. Without
     knee joints (q of 11) the knees come from ``knee_angle`` / ``knee_rate`` (default 0)."""
-    qa, va, knee, single = _check_pair(q, v, ("q", "v"))
-    xyzw = qa[:, 3:7]
-    r = quaternion_to_rotation(np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1))
-    pd = np.einsum("nij,nj->ni", r, va[:, 0:3])
-    x = _assemble(r, qa[:, 0:3], va[:, 3:6], pd, qa[:, 7:], va[:, 6:], knee, knee_angle, knee_rate)
-    return x[0] if single else x
-
-
-# ---------------------------------------------------------------------------------------------
-# acceleration converters
-
-
-def _accels(a: ArrayLike, n: int) -> NDArray[np.float64]:
-    v = np.asarray(a, dtype=float)
-    if v.shape[-1:] != (12,) or v.reshape(-1, 12).shape[0] != n:
-        raise _err("a", f"shape (12,) or ({n}, 12) matching x", v.shape)
-    return v.reshape(-1, 12)
-
-
-def _accel_joints(a: NDArray[np.float64], knee: bool) -> NDArray[np.float64]:
-    cols = []
-    for s in range(2):
-        cols += [a[:, 6 + s], a[:, 8 + s]] + ([a[:, 10 + s]] if knee else [])
-    return np.stack(cols, axis=1)
-
-
-def _accel_assemble(dw: NDArray[np.float64], pdd: NDArray[np.float64], j: NDArray[np.float64], knee: bool,
-                    knee_accel: ArrayLike | None) -> NDArray[np.float64]:
-    n = dw.shape[0]
-    a = np.zeros((n, 12))
-    a[:, 0:3], a[:, 3:6] = dw, pdd
-    g, h, k = _split_joints(j, knee)
-    a[:, 6:8], a[:, 8:10] = g, h
-    a[:, 10:12] = k if k is not None else _knee_fill(knee_accel, n, "knee_accel", 0.0)
-    return a
+    return _core.state_from_tool(q, v, "pinocchio", knee_angle, knee_rate)
 
 
 def accel_to_mujoco(x: ArrayLike, a: ArrayLike, knee: bool = True) -> NDArray[np.float64]:
     """MuJoCo qacc from our accelerations a (12) at x: [p̈_B, ω̇_B^B, joint accelerations]
     (MuJoCo's free-joint qacc is the time derivative of its qvel: classical p̈_B in world)."""
-    xs, single = _states(x)
-    aa = _accels(a, xs.shape[0])
-    qacc = np.concatenate([aa[:, 3:6], aa[:, 0:3], _accel_joints(aa, knee)], axis=1)
-    return qacc[0] if single else qacc
+    return _core.accel_to_tool(x, a, "mujoco", knee)
 
 
 def accel_from_mujoco(qpos: ArrayLike, qvel: ArrayLike, qacc: ArrayLike, knee_accel: ArrayLike | None = None) -> NDArray[np.float64]:
     """Our accelerations a (12) from MuJoCo qacc (knees from ``knee_accel``, default 0, for
     models without knee joints)."""
-    qa, va, knee, single = _check_pair(qpos, qvel, ("qpos", "qvel"))
-    acc, _ = _rows(qacc, "qacc", (va.shape[1],))
-    a = _accel_assemble(acc[:, 3:6], acc[:, 0:3], acc[:, 6:], knee, knee_accel)
-    return a[0] if single else a
+    return _core.accel_from_tool(qpos, qvel, qacc, "mujoco", knee_accel)
 
 
 def accel_to_pinocchio(x: ArrayLike, a: ArrayLike, knee: bool = True) -> NDArray[np.float64]:
     """Pinocchio v̇ (the time derivative of its body-frame v) from our a at x:
     v̇_lin = R_Bᵀ p̈_B − ω_B × (R_Bᵀ ṗ_B) (Pinocchio's spatial, not classical, acceleration)."""
-    xs, single = _states(x)
-    aa = _accels(a, xs.shape[0])
-    r = xs[:, _I_R].reshape(-1, 3, 3)
-    w = xs[:, _I_W]
-    v_lin = np.einsum("nji,nj->ni", r, xs[:, _I_V])
-    lin = np.einsum("nji,nj->ni", r, aa[:, 3:6]) - np.cross(w, v_lin)
-    vdot = np.concatenate([lin, aa[:, 0:3], _accel_joints(aa, knee)], axis=1)
-    return vdot[0] if single else vdot
+    return _core.accel_to_tool(x, a, "pinocchio", knee)
 
 
 def accel_from_pinocchio(q: ArrayLike, v: ArrayLike, vdot: ArrayLike, knee_accel: ArrayLike | None = None) -> NDArray[np.float64]:
     """Our accelerations a (12) from Pinocchio (q, v, v̇): p̈_B = R_B (v̇_lin + ω × v_lin)."""
-    qa, va, knee, single = _check_pair(q, v, ("q", "v"))
-    acc, _ = _rows(vdot, "vdot", (va.shape[1],))
-    xyzw = qa[:, 3:7]
-    r = quaternion_to_rotation(np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1))
-    w = va[:, 3:6]
-    pdd = np.einsum("nij,nj->ni", r, acc[:, 0:3] + np.cross(w, va[:, 0:3]))
-    a = _accel_assemble(acc[:, 3:6], pdd, acc[:, 6:], knee, knee_accel)
-    return a[0] if single else a
+    return _core.accel_from_tool(q, v, vdot, "pinocchio", knee_accel)
 
 
 # ---------------------------------------------------------------------------------------------

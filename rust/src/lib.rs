@@ -7,6 +7,7 @@
 pub mod batch;
 pub mod capture_point;
 pub mod control;
+pub mod convert;
 pub mod dynamics;
 pub mod error;
 pub mod ground;

@@ -3,6 +3,7 @@
 
 mod arrays;
 mod capture_point;
+mod convert;
 mod controller;
 mod errors;
 mod model;
@@ -44,6 +45,7 @@ fn standing_state<'py>(py: Python<'py>, params: Option<PyRef<'py, params::PyPara
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     capture_point::register(m)?;
+    convert::register(m)?;
     m.add_class::<params::PyParams>()?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<model::PyTerrain>()?;

@@ -175,7 +175,7 @@ pub struct PyModel {
 }
 
 /// Parses x as one state or a stack of validated states.
-fn states(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<(Vec<State>, Option<usize>)> {
+pub(super) fn states(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<(Vec<State>, Option<usize>)> {
     let (data, n) = item_or_stack(obj, field, &[NX])?;
     let mut out = Vec::with_capacity(n.unwrap_or(1));
     for (i, chunk) in data.chunks_exact(NX).enumerate() {
