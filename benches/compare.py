@@ -1,8 +1,9 @@
 #!/usr/bin/env python
 """Side-by-side with Pinocchio and MuJoCo on the exported model (issue 6).
 
-    pip install ".[crosscheck]"          # pin, mujoco
-    python benches/compare.py            # ~1 min; prints the table, rewrites its section of
+    pip install ".[bench]"               # pin, mujoco, the headers for Pinocchio's C++
+    python benches/compare.py            # ~2 min (+2 min to compile the C++ timing once);
+                                         # prints the table, rewrites its section of
                                          # docs/benchmarks.md
     python benches/compare.py --quick    # shorter horizons, one round, nothing written
 
@@ -11,9 +12,12 @@ figures come from one run on one machine: compare ratios, not absolute times acr
 
 Anchors:
 1. One forward-dynamics evaluation (Harpy's 10 mass-carrying DoF; the knee rows are trivial):
-   ours per state from Python, ours per state inside one stacked call, ``pin.aba`` from Python,
-   ``pin.crba`` + ``pin.nonLinearEffects`` + Pinocchio's Cholesky from Python (the knee-locked
-   model built from our URDF with ``pinocchio.buildReducedModel``).
+   natively, ours in Rust (``rust/examples/forward_states.rs``) against Pinocchio in C++ (ABA, and
+   CRBA + nonLinearEffects + Cholesky; ``benches/native/pinocchio_fd.cpp``, compiled here with
+   g++ against the pin wheel's headers and Eigen's: needs ``pip install ".[bench]"``, else those
+   rows are skipped), on the same 1000 states; and from Python: ours per state from Python, ours per state
+   inside one stacked call, ``pin.aba``, ``pin.crba`` + ``pin.nonLinearEffects`` + Pinocchio's
+   Cholesky (the knee-locked model built from our URDF with ``pinocchio.buildReducedModel``).
 2. Stepping from a Python loop in flight at dt = 1 ms: ``Simulator.step`` ("verlet", "semi_implicit", "rk4")
    vs ``mujoco.mj_step`` (implicitfast, RK4) on the fixed-knee MJCF.
 3. Standing (balancing) on the ground at dt = 1 ms with the same controller in both loops
@@ -38,7 +42,9 @@ import math
 import os
 import platform
 import shlex
+import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -207,7 +213,94 @@ def fd_anchor(p: hr.Params, paths: dict[str, Path], rounds: int, quick: bool) ->
         for name, fn in cases.items():
             per_call = best_per_call(fn, number[name])
             t.add(name, per_call / (n_stack if name == "ours_stack" else 1))
-    return {"t": t, "err_aba": worst_aba, "err_chol": worst_chol, "n_stack": n_stack}
+    res = {"t": t, "err_aba": worst_aba, "err_chol": worst_chol, "n_stack": n_stack}
+    res["native"] = native_fd(p, paths["urdf"], xs, uj, a_stack, rounds, quick)
+    return res
+
+
+def cmeel_prefix() -> Path | None:
+    """The pin wheel's install prefix (headers, libraries), or None."""
+    for parent in Path(pin.__file__).resolve().parents:
+        if parent.name == "cmeel.prefix":
+            return parent
+    return None
+
+
+def build_pinocchio_fd() -> tuple[Path | None, str]:
+    """Compiles benches/native/pinocchio_fd.cpp (once: kept in target/native/ while the source and
+    Pinocchio's version are unchanged). The templates are compiled here, -O3 -march=x86-64-v3 as
+    our core: the fastest Pinocchio this machine runs, not the wheel's generic build."""
+    src = ROOT / "benches" / "native" / "pinocchio_fd.cpp"
+    out_dir = ROOT / "target" / "native"
+    exe = out_dir / "pinocchio_fd"
+    stamp = out_dir / "pinocchio_fd.stamp"
+    key = f"{pin.__version__} {src.stat().st_mtime_ns}"
+    if exe.exists() and stamp.exists() and stamp.read_text() == key:
+        return exe, "cached"
+    prefix, cxx = cmeel_prefix(), shutil.which("g++")
+    if prefix is None or cxx is None:
+        return None, "no g++ or no Pinocchio prefix"
+    inc = prefix / "include"
+    if not (inc / "eigen3" / "Eigen").exists():
+        return None, "Eigen's headers missing (pip install cmeel-eigen, or '.[bench]')"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    cmd = [cxx, "-O3", "-DNDEBUG", "-march=x86-64-v3", "-std=c++17",
+           "-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30", "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+           f"-I{inc}", f"-I{inc / 'eigen3'}", str(src), "-o", str(exe),
+           f"-L{prefix / 'lib'}", "-lboost_serialization", f"-Wl,-rpath,{prefix / 'lib'}"]
+    print("  compiling Pinocchio's C++ timing (about 2 min, once)")
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        return None, "g++ failed: " + r.stderr.strip().splitlines()[-1] if r.stderr.strip() else "g++ failed"
+    stamp.write_text(key)
+    return exe, "built"
+
+
+def native_fd(p: hr.Params, urdf: Path, xs: np.ndarray, uj: np.ndarray, a_ours: np.ndarray, rounds: int, quick: bool) -> dict[str, Any]:
+    """Ours in Rust vs Pinocchio in C++ on the same states, no Python in between: each binary
+    passes through all the states REPEATS times and reports its best per-state time."""
+    n = len(xs)
+    repeats = 20 if quick else 300
+    out: dict[str, Any] = {"t": Timings(), "why": ""}
+    r = subprocess.run(["cargo", "build", "--release", "--example", "forward_states"], cwd=ROOT, capture_output=True, text=True)
+    if r.returncode != 0:
+        out["why"] = "cargo build failed"
+        return out
+    rust = ROOT / "target" / "release" / "examples" / "forward_states"
+    cxx, how = build_pinocchio_fd()
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        np.concatenate([xs, uj], axis=1).astype("<f8").tofile(tmp / "ours_in.bin")
+        q, v = ex.to_pinocchio(xs, knee=False)
+        tau = np.zeros((n, 10))
+        tau[:, 6:] = uj[:, [0, 2, 1, 3]]
+        # Every state's knees sit at the same locked angle (flight_states), so one reduced model.
+        red, _ = pin_locked(urdf, p, xs[0])
+        red.saveToBinary(str(tmp / "model.bin"))
+        np.concatenate([q, v, tau], axis=1).astype("<f8").tofile(tmp / "pin_in.bin")
+        for k in range(rounds):
+            line = subprocess.run([str(rust), str(tmp / "ours_in.bin"), str(tmp / "ours_out.bin"), str(n), str(repeats)], capture_output=True, text=True, check=True).stdout.split()
+            out["t"].add("rust_forward", float(line[1]) * 1e-6)
+            if k == 0:
+                a_rust = np.fromfile(tmp / "ours_out.bin", dtype="<f8").reshape(n, 12)
+                check(np.array_equal(a_rust, a_ours), "ours in Rust (forward_states) == the stacked Python call, bit for bit")
+            if cxx is None:
+                continue
+            line = subprocess.run([str(cxx), str(tmp / "model.bin"), str(tmp / "pin_in.bin"), str(tmp / "pin_out.bin"), str(n), str(repeats)], capture_output=True, text=True, check=True).stdout.split()
+            out["t"].add("cpp_aba", float(line[1]) * 1e-6)
+            out["t"].add("cpp_crba_chol", float(line[3]) * 1e-6)
+            if k == 0:
+                res = np.fromfile(tmp / "pin_out.bin", dtype="<f8").reshape(2, n, 10)
+                worst = 0.0
+                for vdot in res:
+                    a_pin = ex.accel_from_pinocchio(q, v, vdot)
+                    scale = np.max(np.abs(a_pin), axis=1, keepdims=True)
+                    worst = max(worst, float(np.max(np.abs(a_ours - a_pin) / scale)))
+                check(worst <= FD_REL_TOL, f"Pinocchio C++ (ABA, CRBA+Cholesky) vs ours on all {n} states: max relative error {worst:.1e} <= {FD_REL_TOL:.0e}")
+                out["err_cpp"] = worst
+    if cxx is None:
+        out["why"] = how
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -890,6 +983,36 @@ def render_batch(bt: dict[str, Any]) -> list[str]:
     return lines
 
 
+def render_native(fd: dict[str, Any]) -> list[str]:
+    nat = fd["native"]
+    t = nat["t"]
+    n = fd["n_stack"]
+    if "cpp_aba" not in t.values:
+        rust = f" Ours in Rust: {us(t.med('rust_forward'))} µs per state." if "rust_forward" in t.values else ""
+        return [f"Native (Rust vs C++) rows not measured: {nat['why']}.{rust}", ""]
+    aba = t.med("cpp_aba")
+    return [
+        f"Natively, no Python in between, on the same {n} flight states (any orientation, joint angles "
+        "across their range, body rates ≈ 1 rad/s; joint torques the only inputs): ours `Model::forward` "
+        "(`rust/examples/forward_states.rs`, the package's own build) against Pinocchio's C++ "
+        "(`benches/native/pinocchio_fd.cpp`, its templates compiled here with g++ -O3 -march=x86-64-v3, the "
+        "instruction set our core is built for). Each passes through all the states repeatedly; the best pass, "
+        f"per state. Agreement on all {n} states: max relative error {nat['err_cpp']:.1e}; ours in Rust equals the "
+        "stacked Python call bit for bit.",
+        "",
+        "| implementation (native) | µs per state | time ÷ Pinocchio C++ `aba` |",
+        "|---|---:|---:|",
+        f"| ours, Rust `Model::forward` | {us(t.med('rust_forward'))} | {t.med('rust_forward') / aba:.3f} |",
+        f"| Pinocchio C++ `aba` | {us(aba)} | 1 |",
+        f"| Pinocchio C++ `crba` + `nonLinearEffects` + Cholesky | {us(t.med('cpp_crba_chol'))} | {t.med('cpp_crba_chol') / aba:.2f} |",
+        "",
+        f"Pinocchio's ABA takes {aba / t.med('rust_forward'):.1f}× as long as ours per evaluation (issue 6's goal: "
+        "≥ 3×); its CRBA + Cholesky path "
+        f"{t.med('cpp_crba_chol') / t.med('rust_forward'):.1f}×.",
+        "",
+    ]
+
+
 def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], wk: dict[str, Any], bt: dict[str, Any], dt: float, rounds: int, elapsed: float,
            load: tuple[float, float], command: str) -> str:
     tf, ts, tt = fd["t"], stp["t"], std["t"]
@@ -909,8 +1032,10 @@ def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], wk: dic
         "",
         "### One forward-dynamics evaluation",
         "",
-        "Flight states, joint torques as the only inputs. Agreement on the timed states: ours vs `pin.aba` "
-        f"max relative error {fd['err_aba']:.1e}; Pinocchio's CRBA+Cholesky vs its ABA {fd['err_chol']:.1e}.",
+        *render_native(fd),
+        "From Python, on the first of those states (a call per state, except the stacked call). Agreement "
+        f"on every 50th state: ours vs `pin.aba` max relative error {fd['err_aba']:.1e}; Pinocchio's "
+        f"CRBA+Cholesky vs its ABA {fd['err_chol']:.1e}.",
         "",
         "| implementation | µs per state | time ÷ `pin.aba` |",
         "|---|---:|---:|",
@@ -919,8 +1044,10 @@ def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], wk: dic
         f"| `pin.aba` from Python | {us(aba)} | 1 |",
         f"| `pin.crba` + `pin.nonLinearEffects` + `pin.cholesky` from Python | {us(tf.med('pin_crba_chol'))} | {tf.med('pin_crba_chol') / aba:.2f} |",
         "",
-        f"`pin.aba` is {aba / tf.med('ours_stack'):.1f}× slower than ours per state in a stacked call, and "
-        f"{aba / tf.med('ours_call'):.2f}× ours one state per call (both pay Python's call overhead there).",
+        f"Call for call from Python, `pin.aba` takes {aba / tf.med('ours_call'):.2f}× as long as ours "
+        "(both pay Python's call overhead, ≈ 0.4–0.5 µs); ours evaluates a stack of states in one call, "
+        f"{aba / tf.med('ours_stack'):.1f}× faster per state than `pin.aba` one call per state "
+        "(Pinocchio's Python API has no stacked forward dynamics).",
         "",
         "### Stepping from a Python loop (flight, dt = 1 ms)",
         "",
