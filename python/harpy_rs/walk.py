@@ -136,7 +136,9 @@ class WalkResult:
 
     t (n,) s; x (n, 30) state; u_joint (n, 6) commanded joint inputs; knee_torque (n, 2) N·m;
     u_thrust (n, 6) delivered thruster forces, N (thrust_requested before clipping,
-    thrust_saturated (n,) bool); u_ground (n, 6) ground forces applied over the tick, N;
+    thrust_saturated (n,) bool: a thruster hit thrust_max, or was asked to pull — ducted fans push
+    one way, so at thrust_fraction 0 the roll control's differential thrust is one-sided and the
+    clipped requests leave a small lift, ≈ 1.4 % of the weight at the defaults); u_ground (n, 6) ground forces applied over the tick, N;
     cop (n, 3) with cop_valid (n,) (False in flight); capture_point (n, 2) ξ = c + ċ/ω', m;
     target (n, 3) swing-foot target, m; omega (n,) ω' 1/s; stance (n,) −1/0/1; phase (n,)
     0 standing, 1 left, 2 right stance, 3 double support; progress (n,) step fraction.
