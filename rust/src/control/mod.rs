@@ -99,7 +99,9 @@ pub struct ControllerConfig {
     /// Largest fore-aft distance of a foot target from the stance foot, m.
     pub max_step: f64,
     /// Lateral distance of a foot target from the stance foot, m: at least `min_width` (the
-    /// legs never cross), at most `max_width` (reach of the frontal hip).
+    /// legs never cross), at most `max_width` (a lateral recovery step; 0.4 m puts each foot
+    /// 0.1 m outside its hip, ≈ 11° of frontal hip, and leaves the undisturbed gait untouched:
+    /// docs/analysis.md, push recovery).
     pub min_width: f64,
     pub max_width: f64,
     /// Duration of the first step as a fraction of step_time: starting from rest with the CoM
@@ -159,7 +161,7 @@ impl Default for ControllerConfig {
             thrust_tilt_max: 0.35,
             max_step: 0.3,
             min_width: 0.08,
-            max_width: 0.3,
+            max_width: 0.4,
             first_step_fraction: 0.6,
             fall_height_fraction: 0.5,
             fall_tilt: 60f64.to_radians(),
