@@ -992,7 +992,7 @@ def render_native(fd: dict[str, Any]) -> list[str]:
         return [f"Native (Rust vs C++) rows not measured: {nat['why']}.{rust}", ""]
     aba = t.med("cpp_aba")
     return [
-        f"Natively, no Python in between, on the same {n} flight states (any orientation, joint angles "
+        f"Natively, no Python in between, on the same {n} flight states (random body tilts, joint angles "
         "across their range, body rates ≈ 1 rad/s; joint torques the only inputs): ours `Model::forward` "
         "(`rust/examples/forward_states.rs`, the package's own build) against Pinocchio's C++ "
         "(`benches/native/pinocchio_fd.cpp`, its templates compiled here with g++ -O3 -march=x86-64-v3, the "

@@ -413,6 +413,12 @@ def test_converters_refuse_bad_states_naming_the_field() -> None:
     zero[3:7] = 0.0
     with pytest.raises(hr.InvalidInputError, match="qpos.*quaternion"):
         ex.from_mujoco(zero, qvel)
+    bad_v = qvel.copy()
+    bad_v[4] = np.inf
+    with pytest.raises(hr.InvalidInputError, match=r"qvel\[4\]"):
+        ex.from_mujoco(qpos, bad_v)
+    with pytest.raises(hr.InvalidInputError, match="qpos, qvel"):
+        ex.from_mujoco(qpos, qvel[:10])  # knee-less qvel with a knee qpos
     qpos[3:7] *= 3.0  # not unit: normalised
     np.testing.assert_allclose(ex.from_mujoco(qpos, qvel), x, atol=1e-15)
     with pytest.raises(hr.InvalidInputError, match="qacc"):

@@ -51,10 +51,12 @@ fn pair(q: &Bound<'_, PyAny>, v: &Bound<'_, PyAny>, tool: Tool) -> PyResult<Pair
     let wq = width(q, qn, &[13, 11])?;
     let knee = wq == 13;
     let wv = convert::sizes(knee).1;
+    let wv_got = width(v, vn, &[12, 10])?;
+    if wv_got != wv {
+        return Err(input_err(format!("{qn}, {vn}"), format!("{vn} of width {wv} to match {qn} of width {wq}"), format!("{vn} of width {wv_got}")));
+    }
     let (qd, nq) = item_or_stack(q, qn, &[wq])?;
-    let (vd, nv) = item_or_stack(v, vn, &[wv]).map_err(|_| {
-        input_err(format!("{qn}, {vn}"), format!("{vn} of shape ({wv},) (or (N, {wv})) to match {qn} of width {wq}"), "another shape")
-    })?;
+    let (vd, nv) = item_or_stack(v, vn, &[wv])?;
     if nq.is_some() != nv.is_some() {
         return Err(input_err(format!("{qn}, {vn}"), "both single or both stacks", "one of each"));
     }
