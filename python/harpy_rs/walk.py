@@ -317,9 +317,10 @@ def simulate_walk(
     `thrust_fraction` (default 0.3) of its weight. `speed` and `thrust_fraction` override the
     same fields of `config`. Integrator step `dt` (default 1 ms) and `method`: "verlet" (default:
     Störmer–Verlet with implicit contact, second order), "semi_implicit" (symplectic Euler, first
-    order, ≈ 1.3× faster) or "rk4" (explicit; refused on the stiff friction at 1 ms); the
-    controller runs at config.control_dt. A fall or a blow-up ends the run with
-    ``status`` "fallen" / "diverged"; it does not raise. Releases the GIL; Ctrl-C stops it.
+    order, ≈ 1.3× faster) or "rk4" (explicit; at 1 ms the stiff friction is beyond its
+    stability bound: the run stops at the first touchdown, status "step_too_large"); the controller runs at
+    config.control_dt. ``status`` is "ok", or a fall or a blow-up ends the run with "fallen" /
+    "diverged" (the last good state recorded); it does not raise. Releases the GIL; Ctrl-C stops it.
     ``progress=True`` shows a tqdm bar in simulated seconds; a callable is called with the
     simulated time done (about once per simulated second; an exception there stops the run).
     """
