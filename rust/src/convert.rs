@@ -180,6 +180,7 @@ pub fn accel_from_tool(tool: Tool, q: &[f64], v: &[f64], acc: &[f64], knee: bool
 mod tests {
     use super::*;
     use crate::so3;
+    use proptest::prelude::*;
 
     #[test]
     fn quaternion_round_trip_on_every_branch() {
@@ -192,5 +193,44 @@ mod tests {
             assert!((back - r).amax() < 1e-15, "{axis:?}");
         }
         assert!(quaternion_to_rotation(&[0.0; 4]).is_none());
+    }
+
+    fn state(axis: [f64; 3], v: &[f64]) -> State {
+        State {
+            r: so3::exp(&Vector3::from(axis)),
+            p: Vector3::new(v[0], v[1], v[2]),
+            q: std::array::from_fn(|k| v[3 + k]),
+            w: Vector3::new(v[9], v[10], v[11]),
+            pd: Vector3::new(v[12], v[13], v[14]),
+            qd: std::array::from_fn(|k| v[15 + k]),
+        }
+    }
+
+    proptest! {
+        /// Our state → the tool's (q, v) → our state, for both tools, with and without knees;
+        /// and the same for accelerations. Only the rotation (through the quaternion) and the
+        /// frame changes of Pinocchio's velocities round off.
+        #[test]
+        fn layouts_round_trip(axis in prop::array::uniform3(-3.0..3.0f64), v in prop::collection::vec(-3.0..3.0f64, 21), acc in prop::array::uniform12(-50.0..50.0f64), knee: bool, pinocchio: bool) {
+            let tool = if pinocchio { Tool::Pinocchio } else { Tool::Mujoco };
+            let x = state(axis, &v);
+            let (nq, nv) = sizes(knee);
+            let (mut q, mut qv) = (vec![0.0; nq], vec![0.0; nv]);
+            state_to_tool(tool, &x, knee, &mut q, &mut qv);
+            let quat = from_tool_quat(tool, &q[3..7]);
+            prop_assert!(quat[0] >= 0.0);
+            prop_assert!((quat.iter().map(|c| c * c).sum::<f64>() - 1.0).abs() < 1e-15);
+            let knees = ([x.q[4], x.q[5]], [x.qd[4], x.qd[5]]);
+            let back = state_from_tool(tool, &q, &qv, knee, knees).unwrap();
+            prop_assert!((back.r - x.r).amax() < 1e-14);
+            prop_assert!((back.pd - x.pd).amax() < 1e-14);
+            prop_assert_eq!((back.p, back.q, back.w, back.qd), (x.p, x.q, x.w, x.qd));
+            let mut out = vec![0.0; nv];
+            accel_to_tool(tool, &x, &acc, knee, &mut out);
+            let a_back = accel_from_tool(tool, &q, &qv, &out, knee, [acc[10], acc[11]]).unwrap();
+            for k in 0..12 {
+                prop_assert!((a_back[k] - acc[k]).abs() < 1e-12, "a[{}]: {} vs {}", k, a_back[k], acc[k]);
+            }
+        }
     }
 }
