@@ -146,6 +146,9 @@ pub struct ContactCache {
     feet: [FootRows; 2],
     filled: [bool; 2],
     cross: Option<Matrix3<f64>>,
+    /// The feet's gaps (signed distances to the ground): a step asks for them at its start, in
+    /// each kick's contact test and at its result, all at the same few configurations.
+    gaps: Option<[f64; 2]>,
 }
 
 impl ContactCache {
@@ -153,6 +156,19 @@ impl ContactCache {
     pub fn clear(&mut self) {
         self.filled = [false; 2];
         self.cross = None;
+        self.gaps = None;
+    }
+
+    /// The foot gaps at x (the configuration this cache belongs to, `kin` at x).
+    fn gaps(&mut self, model: &Model, x: &State, kin: &Kinematics) -> [f64; 2] {
+        match self.gaps {
+            Some(g) => g,
+            None => {
+                let g = foot_gaps(model, x, kin);
+                self.gaps = Some(g);
+                g
+            }
+        }
     }
 }
 
@@ -183,9 +199,9 @@ fn foot_rows(model: &Model, x: &State, kin: &Kinematics, chol: &MassFactor, s: u
 }
 
 /// Foot s is a contact row under `flag` (by its gap when `Auto`).
-fn in_contact(model: &Model, x: &State, kin: &Kinematics, s: usize, flag: FootContact) -> bool {
+fn in_contact(gap: f64, flag: FootContact) -> bool {
     match flag {
-        FootContact::Auto => ground::penetration(&model.terrain, &(x.p + x.r * kin.legs[s].r_f)).0 < 0.0,
+        FootContact::Auto => gap < 0.0,
         FootContact::On => true,
         FootContact::Off => false,
     }
@@ -250,9 +266,9 @@ impl Stepper {
 
     /// Foot gaps at a step's result: from `prep` where the step prepared it, else from fresh
     /// kinematics.
-    fn result_gaps(&self, model: &Model, x: &State, prep: &Prepared, prepared: bool) -> [f64; 2] {
+    fn result_gaps(&self, model: &Model, x: &State, prep: &mut Prepared, prepared: bool) -> [f64; 2] {
         if prepared || self.method == Method::Verlet {
-            foot_gaps(model, x, &prep.frame.kin)
+            prep.contact.gaps(model, x, &prep.frame.kin)
         } else {
             foot_gaps(model, x, &Kinematics::new(&model.geo, x))
         }
@@ -272,7 +288,7 @@ impl Stepper {
     #[allow(clippy::too_many_arguments)]
     pub fn step_located(&self, model: &Model, x: &State, a: &mut Prepared, b: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], prepare_result: bool) -> std::result::Result<LocatedStep, StepFailure> {
         let h = self.dt;
-        let g0 = foot_gaps(model, x, &a.frame.kin);
+        let g0 = a.contact.gaps(model, x, &a.frame.kin);
         let mut x1 = *x;
         let info = self.step_into(model, x, a, u, servo, ext, AUTO_CONTACT, b, prepare_result, &mut x1)?;
         let g1 = self.result_gaps(model, &x1, b, prepare_result);
@@ -298,7 +314,7 @@ impl Stepper {
         let after = landing.map(|l| if l { FootContact::On } else { FootContact::Auto });
         let mut xm = x1;
         let info1 = part(h1).step_into(model, x, a, u, servo, ext, before, b, true, &mut xm)?;
-        let gm = foot_gaps(model, &xm, &b.frame.kin);
+        let gm = b.contact.gaps(model, &xm, &b.frame.kin);
         // `a` (at x) is free now: it takes the second part's result.
         let mut x2 = xm;
         let info2 = part(h2).step_into(model, &xm, b, u, servo, ext, after, a, prepare_result, &mut x2)?;
@@ -453,7 +469,8 @@ fn rk4_step(model: &Model, x0: &State, u: &Inputs, servo: Option<&Servo>, ext: &
 pub fn rk4_stability_bound(model: &Model, x: &State) -> Option<f64> {
     let p = &model.params;
     let fr = model.frame(x);
-    let touching = [LEFT, RIGHT].map(|s| in_contact(model, x, &fr.kin, s, FootContact::Auto));
+    let gaps = foot_gaps(model, x, &fr.kin);
+    let touching = [LEFT, RIGHT].map(|s| in_contact(gaps[s], FootContact::Auto));
     if touching == [false; 2] {
         return None;
     }
@@ -523,6 +540,7 @@ fn drift(x: &mut State, h: f64) {
 #[allow(clippy::too_many_arguments)]
 fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option<&Servo>, ext: &[BodyForce], h: f64, touching: [FootContact; 2], out: &mut State) -> std::result::Result<StepInfo, StepFailure> {
     let Prepared { frame: fr, mass, chol, bias, contact } = prep;
+    let gaps = contact.gaps(model, x, &fr.kin);
     let mut u = *u;
     let mut knee_acc = [u.joint[4], u.joint[5]];
     let servo_chol;
@@ -557,7 +575,7 @@ fn kick(model: &Model, x: &State, prep: &mut Prepared, u: &Inputs, servo: Option
     let mut sides = [0; 2];
     let mut n_feet = 0;
     for s in [LEFT, RIGHT] {
-        if in_contact(model, x, &fr.kin, s, touching[s]) {
+        if in_contact(gaps[s], touching[s]) {
             if !cache.filled[s] {
                 foot_rows(model, x, &fr.kin, chol, s, &mut cache.feet[s]);
                 cache.filled[s] = true;

@@ -357,8 +357,8 @@ impl Controller {
         let p = &model.params;
         let mass = p.total_mass();
         let (c, cv) = model.com_from(x, &prep.frame.kin);
-        let pts = model.points_from(x, &prep.frame.kin);
-        let feet = [pts.legs[LEFT].foot, pts.legs[RIGHT].foot];
+        // The feet only (`Model::points_from` computes every point of the legs).
+        let feet = [LEFT, RIGHT].map(|s| x.p + x.r * prep.frame.kin.legs[s].r_f);
         let w_world = x.r * x.w;
 
         // Landing: latch each foot's first contact; start the standing timer, the thrust ramp
