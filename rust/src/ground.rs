@@ -98,9 +98,13 @@ enum Piece {
 /// the normal spring explicit (its force at the start of the step), the damper on compression
 /// and the friction implicit, and μ taken at the start-of-step slip (DESIGN.md §7: the fully
 /// implicit Stribeck law is non-monotone and can have several roots; with μ frozen each row's
-/// law is monotone and the root unique). The law is piecewise linear in (u, λ); an active-set
-/// (semi-smooth Newton) iteration finds the piece of every row. Returns λ (local components) and
-/// the number of iterations (`MAX_ITER` + 1 if it stopped without a consistent set).
+/// law is monotone). The law is piecewise linear in (u, λ); an active-set (semi-smooth Newton)
+/// iteration finds the piece of every row, always started from the free velocities: at the
+/// stick/slide boundary two sets of pieces can both be consistent (a sticking row's slope uses
+/// the normal force estimated before the solve, a sliding row the solved one), and a fixed start
+/// keeps the answer a function of the step's inputs (a warm start from the last step's pieces
+/// was tried and changed results; docs/benchmarks.md). Returns λ (local components) and the
+/// number of iterations (`MAX_ITER` + 1 if it stopped without a consistent set).
 pub fn implicit_contact(
     p: &Params,
     feet: &[ActiveFoot],
