@@ -4,7 +4,7 @@ Measures, as medians over several rounds:
 
 * ``Simulator.step(u_joint, u_thrust)`` with n = 1, called from a Python loop (the cost a
   Python controller pays per step), against ``step(n=N)`` / N (the core's own step cost in the
-  same process), for the default semi-implicit method in flight and standing on both feet;
+  same process), for the default verlet method in flight and standing on both feet;
 * ``HarpyModel.accelerations`` for one state per call and per state of an (N, 30) stack;
 * the MuJoCo/Pinocchio state converters of ``harpy_rs.export``, one state per call.
 
