@@ -9,6 +9,9 @@ Skipped only when the optional packages are absent (``pip install "harpy-rs[cros
 * MuJoCo (MJCF): kinematics of the servo-knee model; forward dynamics of the fixed-knee model
   (knee angle baked in, no floor) on random states and forces; a passive drop integrated by
   MuJoCo's RK4 and by ours ("rk4"), compared sample by sample over the flight phase.
+* Drake (URDF with the knee fixed at each state's angle, ``MultibodyPlant``): forward dynamics
+  from its mass matrix, bias and gravity terms, with hip torques and the thruster and foot
+  forces mapped through its point Jacobians.
 """
 
 from __future__ import annotations
@@ -30,6 +33,14 @@ try:
 except ImportError:  # pragma: no cover - optional extra
     mujoco = None
 
+try:
+    from pydrake.multibody.parsing import Parser as DrakeParser
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import JacobianWrtVariable
+except ImportError:  # pragma: no cover - optional extra
+    MultibodyPlant = None
+
+needs_drake = pytest.mark.skipif(MultibodyPlant is None, reason="needs Drake: pip install 'harpy-rs[crosscheck]' (Linux x86-64)")
 needs_pin = pytest.mark.skipif(pin is None, reason="needs Pinocchio: pip install 'harpy-rs[crosscheck]'")
 needs_mujoco = pytest.mark.skipif(mujoco is None, reason="needs MuJoCo: pip install 'harpy-rs[crosscheck]'")
 
@@ -394,3 +405,62 @@ def test_mujoco_passive_drop_flight_agrees(case: dict) -> None:
     # The comparison saw real motion: the body fell and the legs swung.
     assert traj.x[n_flight - 1][11] < x0[11] - 0.01
     assert np.max(np.abs(traj.x[n_flight - 1][14:16] - x0[14:16])) > 0.05
+
+
+# ---------------------------------------------------------------------------------------------
+# Drake
+
+
+def _drake_plant(params: hr.Params, knee_angle: np.ndarray):
+    """Drake's MultibodyPlant of the URDF with the knee fixed at `knee_angle` (no ground), and a
+    context. Drake floats the root link on a quaternion joint: q = [qw qx qy qz, p_B, joints],
+    v = [ω_B in world, ṗ_B, joint rates]."""
+    plant = MultibodyPlant(0.0)
+    DrakeParser(plant).AddModelsFromString(ex.urdf_string(params, knee="fixed", knee_angle=knee_angle), "urdf")
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -params.g])
+    plant.Finalize()
+    return plant, plant.CreateDefaultContext()
+
+
+@needs_drake
+def test_drake_forward_dynamics_agrees(case: dict) -> None:
+    """M v̇ + C v = τ_g + τ_hips + Σ Jᵀ f from Drake, on random states, hip torques, thruster and
+    foot forces, equals ours (relative error <= 1e-9)."""
+    m, params = case["model"], case["params"]
+    rng = np.random.default_rng(11)
+    worst = 0.0
+    for _ in range(N_STATES):
+        x = random_state(rng)
+        s = hr.state.unpack(x)
+        plant, ctx = _drake_plant(params, s["phi_k"])
+        joints = [plant.GetJointByName(n) for n in ("pelvis_l", "hip_l", "pelvis_r", "hip_r")]
+        r = s["R_B"]
+        q = np.zeros(plant.num_positions())
+        v = np.zeros(plant.num_velocities())
+        q[0:4], q[4:7] = ex.rotation_to_quaternion(r), s["p_B"]
+        v[0:3], v[3:6] = r @ s["omega_B"], s["v_B"]
+        ours_joint = {"pelvis_l": (s["gamma_h"][0], s["gamma_h_dot"][0]), "hip_l": (s["phi_h"][0], s["phi_h_dot"][0]),
+                      "pelvis_r": (s["gamma_h"][1], s["gamma_h_dot"][1]), "hip_r": (s["phi_h"][1], s["phi_h_dot"][1])}
+        for j in joints:
+            q[j.position_start()], v[j.velocity_start()] = ours_joint[j.name()]
+        plant.SetPositions(ctx, q)
+        plant.SetVelocities(ctx, v)
+        u_joint = np.concatenate([rng.normal(scale=3.0, size=4), [0.0, 0.0]])
+        u_thrust = rng.normal(scale=15.0, size=6)
+        u_ground = rng.normal(scale=25.0, size=6)
+        tau = plant.CalcGravityGeneralizedForces(ctx) - plant.CalcBiasTerm(ctx)
+        hip_torque = {"pelvis_l": u_joint[0], "pelvis_r": u_joint[1], "hip_l": u_joint[2], "hip_r": u_joint[3]}
+        for j in joints:
+            tau[j.velocity_start()] += hip_torque[j.name()]
+        world = plant.world_frame()
+        for frame, f in (("thruster_l", u_thrust[:3]), ("thruster_r", u_thrust[3:]), ("foot_l", u_ground[:3]), ("foot_r", u_ground[3:])):
+            jac = plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, plant.GetFrameByName(frame), np.zeros(3), world, world)
+            tau += jac.T @ f
+        vdot = np.linalg.solve(plant.CalcMassMatrix(ctx), tau)
+        a = m.accelerations(x, u_joint, u_thrust, u_ground)
+        ours = np.zeros_like(vdot)
+        ours[0:3], ours[3:6] = r @ a[0:3], a[3:6]  # α_W = R ω̇_B (ω_W = R ω_B); p̈_B
+        for j, (g, h) in zip(joints, ((6, 8), (6, 8), (7, 9), (7, 9))):
+            ours[j.velocity_start()] = a[g] if j.name().startswith("pelvis") else a[h]
+        worst = max(worst, rel_err(ours, vdot))
+    assert worst <= REL_TOL, worst
