@@ -17,7 +17,8 @@ Anchors:
    g++ against the pin wheel's headers and Eigen's: needs ``pip install ".[bench]"``, else those
    rows are skipped), on the same 1000 states; and from Python: ours per state from Python, ours per state
    inside one stacked call, ``pin.aba``, ``pin.crba`` + ``pin.nonLinearEffects`` + Pinocchio's
-   Cholesky (the knee-locked model built from our URDF with ``pinocchio.buildReducedModel``).
+   Cholesky (the knee-locked model built from our URDF with ``pinocchio.buildReducedModel``), and,
+   when pydrake is installed, Drake's continuous ``MultibodyPlant`` (``EvalTimeDerivatives``).
 2. Stepping from a Python loop in flight at dt = 1 ms: ``Simulator.step`` ("verlet", "semi_implicit", "rk4")
    vs ``mujoco.mj_step`` (implicitfast, RK4) on the fixed-knee MJCF.
 3. Standing (balancing) on the ground at dt = 1 ms with the same controller in both loops
@@ -64,6 +65,12 @@ try:
     import pinocchio as pin
 except ImportError as e:  # pragma: no cover - the script needs the optional extra
     sys.exit(f"benches/compare.py needs the optional packages: pip install 'harpy-rs[crosscheck]' ({e})")
+
+try:  # optional: Drake's row of the forward-dynamics table
+    from pydrake.multibody.parsing import Parser as DrakeParser
+    from pydrake.multibody.plant import MultibodyPlant
+except ImportError:  # pragma: no cover
+    MultibodyPlant = None
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "benchmarks.md"
@@ -158,6 +165,52 @@ def flight_states(rng: np.random.Generator, n: int) -> np.ndarray:
 # anchor 1: one forward-dynamics evaluation
 
 
+def drake_fd(p: hr.Params, xs: np.ndarray, uj: np.ndarray, a_ours: np.ndarray) -> dict[str, Any]:
+    """Drake's continuous MultibodyPlant of the URDF with the knees fixed at the flight states'
+    angle: agreement of `EvalTimeDerivatives` with ours on every 50th state, and a per-state call
+    (state in, hip torques as the applied generalized force, v̇ out) to time on the first."""
+    plant = MultibodyPlant(0.0)
+    DrakeParser(plant).AddModelsFromString(ex.urdf_string(p, knee="fixed", knee_angle=xs[0, 16:18]), "urdf")
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -p.g])
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    port = plant.get_applied_generalized_force_input_port()
+    joints = [plant.GetJointByName(n) for n in ("pelvis_l", "pelvis_r", "hip_l", "hip_r")]  # u_joint order
+    nq = plant.num_positions()
+
+    def layout(x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = hr.state.unpack(x)
+        r = s["R_B"]
+        qv = np.zeros(nq + plant.num_velocities())
+        qv[0:4], qv[4:7] = ex.rotation_to_quaternion(r), s["p_B"]
+        qv[nq:nq + 3], qv[nq + 3:nq + 6] = r @ s["omega_B"], s["v_B"]
+        tau = np.zeros(plant.num_velocities())
+        for k, j in enumerate(joints):
+            qv[j.position_start()] = x[12 + k]  # γ_L, γ_R, φ_hL, φ_hR: the state's joint order
+            qv[nq + j.velocity_start()] = x[24 + k]
+            tau[j.velocity_start()] = u[k]
+        return qv, tau
+
+    def vdot(qv: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        plant.SetPositionsAndVelocities(ctx, qv)
+        port.FixValue(ctx, tau)
+        return plant.EvalTimeDerivatives(ctx).CopyToVector()[nq:]
+
+    worst = 0.0
+    for i in range(0, len(xs), 50):
+        qv, tau = layout(xs[i], uj[i])
+        a = a_ours[i]
+        r = hr.state.unpack(xs[i])["R_B"]
+        ours = np.zeros(plant.num_velocities())
+        ours[0:3], ours[3:6] = r @ a[0:3], a[3:6]
+        for k, j in enumerate(joints):
+            ours[j.velocity_start()] = a[6 + k]
+        worst = max(worst, float(np.max(np.abs(vdot(qv, tau) - ours)) / np.max(np.abs(ours))))
+    check(worst <= FD_REL_TOL, f"Drake EvalTimeDerivatives vs ours: max relative error {worst:.1e} <= {FD_REL_TOL:.0e}")
+    qv0, tau0 = layout(xs[0], uj[0])
+    return {"err": worst, "call": lambda: vdot(qv0, tau0)}
+
+
 def fd_anchor(p: hr.Params, paths: dict[str, Path], rounds: int, quick: bool) -> dict[str, Any]:
     print("anchor 1: one forward-dynamics evaluation")
     m = hr.HarpyModel(p)
@@ -197,13 +250,17 @@ def fd_anchor(p: hr.Params, paths: dict[str, Path], rounds: int, quick: bool) ->
         pin.cholesky.decompose(red, data)
         return pin.cholesky.solve(red, data, tau - nle)
 
+    drake = drake_fd(p, xs, uj, a_stack) if MultibodyPlant is not None else None
+
     cases: dict[str, Callable[[], Any]] = {
         "ours_call": lambda: m.accelerations(x0, u0),
         "ours_stack": lambda: m.accelerations(xs, uj),
         "pin_aba": lambda: pin.aba(red, data, q, v, tau),
         "pin_crba_chol": crba_chol,
     }
-    number = {"ours_call": 20000, "ours_stack": 20, "pin_aba": 20000, "pin_crba_chol": 10000}
+    number = {"ours_call": 20000, "ours_stack": 20, "pin_aba": 20000, "pin_crba_chol": 10000, "drake": 2000}
+    if drake is not None:
+        cases["drake"] = drake["call"]
     if quick:
         number = {k: max(1, v // 10) for k, v in number.items()}
     t = Timings()
@@ -213,7 +270,7 @@ def fd_anchor(p: hr.Params, paths: dict[str, Path], rounds: int, quick: bool) ->
         for name, fn in cases.items():
             per_call = best_per_call(fn, number[name])
             t.add(name, per_call / (n_stack if name == "ours_stack" else 1))
-    res = {"t": t, "err_aba": worst_aba, "err_chol": worst_chol, "n_stack": n_stack}
+    res = {"t": t, "err_aba": worst_aba, "err_chol": worst_chol, "n_stack": n_stack, "err_drake": drake["err"] if drake else None}
     res["native"] = native_fd(p, paths["urdf"], xs, uj, a_stack, rounds, quick)
     return res
 
@@ -1043,7 +1100,9 @@ def render(fd: dict[str, Any], stp: dict[str, Any], std: dict[str, Any], wk: dic
         f"| ours, stacked call `m.accelerations(X, U)` (N = {fd['n_stack']}), per state | {us(tf.med('ours_stack'))} | {tf.med('ours_stack') / aba:.3f} |",
         f"| `pin.aba` from Python | {us(aba)} | 1 |",
         f"| `pin.crba` + `pin.nonLinearEffects` + `pin.cholesky` from Python | {us(tf.med('pin_crba_chol'))} | {tf.med('pin_crba_chol') / aba:.2f} |",
+        *([f"| Drake `MultibodyPlant` (continuous, knee-fixed URDF): set state and applied force, `EvalTimeDerivatives` | {us(tf.med('drake'))} | {tf.med('drake') / aba:.2f} |"] if "drake" in tf.values else []),
         "",
+        *([f"Drake agrees with ours to {fd['err_drake']:.1e} on the same states.", ""] if fd.get("err_drake") is not None else []),
         f"Call for call from Python, `pin.aba` takes {aba / tf.med('ours_call'):.2f}× as long as ours "
         "(both pay Python's call overhead, ≈ 0.4–0.5 µs); ours evaluates a stack of states in one call, "
         f"{aba / tf.med('ours_stack'):.1f}× faster per state than `pin.aba` one call per state "
