@@ -433,34 +433,32 @@ def test_drake_forward_dynamics_agrees(case: dict) -> None:
         x = random_state(rng)
         s = hr.state.unpack(x)
         plant, ctx = _drake_plant(params, s["phi_k"])
-        joints = [plant.GetJointByName(n) for n in ("pelvis_l", "hip_l", "pelvis_r", "hip_r")]
         r = s["R_B"]
         q = np.zeros(plant.num_positions())
         v = np.zeros(plant.num_velocities())
         q[0:4], q[4:7] = ex.rotation_to_quaternion(r), s["p_B"]
         v[0:3], v[3:6] = r @ s["omega_B"], s["v_B"]
-        ours_joint = {"pelvis_l": (s["gamma_h"][0], s["gamma_h_dot"][0]), "hip_l": (s["phi_h"][0], s["phi_h_dot"][0]),
-                      "pelvis_r": (s["gamma_h"][1], s["gamma_h_dot"][1]), "hip_r": (s["phi_h"][1], s["phi_h_dot"][1])}
-        for j in joints:
-            q[j.position_start()], v[j.velocity_start()] = ours_joint[j.name()]
-        plant.SetPositions(ctx, q)
-        plant.SetVelocities(ctx, v)
         u_joint = np.concatenate([rng.normal(scale=3.0, size=4), [0.0, 0.0]])
         u_thrust = rng.normal(scale=15.0, size=6)
         u_ground = rng.normal(scale=25.0, size=6)
-        tau = plant.CalcGravityGeneralizedForces(ctx) - plant.CalcBiasTerm(ctx)
-        hip_torque = {"pelvis_l": u_joint[0], "pelvis_r": u_joint[1], "hip_l": u_joint[2], "hip_r": u_joint[3]}
-        for j in joints:
-            tau[j.velocity_start()] += hip_torque[j.name()]
+        a = m.accelerations(x, u_joint, u_thrust, u_ground)
+        # α_W = R ω̇_B (ω_W = R ω_B), then p̈_B; the hip joints by name. Index k is a joint's
+        # place in u_joint, in the state's angles (x[12 + k]) and rates (x[24 + k]), and in a[6 + k].
+        ours = np.zeros(plant.num_velocities())
+        ours[0:3], ours[3:6] = r @ a[0:3], a[3:6]
+        hip_torques = np.zeros(plant.num_velocities())
+        for k, name in enumerate(("pelvis_l", "pelvis_r", "hip_l", "hip_r")):
+            j = plant.GetJointByName(name)
+            q[j.position_start()], v[j.velocity_start()] = x[12 + k], x[24 + k]
+            hip_torques[j.velocity_start()] = u_joint[k]
+            ours[j.velocity_start()] = a[6 + k]
+        plant.SetPositions(ctx, q)
+        plant.SetVelocities(ctx, v)
+        tau = plant.CalcGravityGeneralizedForces(ctx) - plant.CalcBiasTerm(ctx) + hip_torques
         world = plant.world_frame()
         for frame, f in (("thruster_l", u_thrust[:3]), ("thruster_r", u_thrust[3:]), ("foot_l", u_ground[:3]), ("foot_r", u_ground[3:])):
             jac = plant.CalcJacobianTranslationalVelocity(ctx, JacobianWrtVariable.kV, plant.GetFrameByName(frame), np.zeros(3), world, world)
             tau += jac.T @ f
         vdot = np.linalg.solve(plant.CalcMassMatrix(ctx), tau)
-        a = m.accelerations(x, u_joint, u_thrust, u_ground)
-        ours = np.zeros_like(vdot)
-        ours[0:3], ours[3:6] = r @ a[0:3], a[3:6]  # α_W = R ω̇_B (ω_W = R ω_B); p̈_B
-        for j, (g, h) in zip(joints, ((6, 8), (6, 8), (7, 9), (7, 9))):
-            ours[j.velocity_start()] = a[g] if j.name().startswith("pelvis") else a[h]
         worst = max(worst, rel_err(ours, vdot))
     assert worst <= REL_TOL, worst

@@ -392,7 +392,7 @@ pub struct Landing {
 
 /// Signed distances of the feet to the terrain (negative: penetrating).
 pub fn foot_gaps(model: &Model, x: &State, kin: &Kinematics) -> [f64; 2] {
-    [0, 1].map(|s| ground::penetration(&model.terrain, &(x.p + x.r * kin.legs[s].r_f)).0)
+    kin.feet(x).map(|pf| ground::penetration(&model.terrain, &pf).0)
 }
 
 type Chart = [f64; 24];

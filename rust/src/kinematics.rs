@@ -142,6 +142,12 @@ impl Kinematics {
         };
         Kinematics { legs: [leg(LEFT), leg(RIGHT)] }
     }
+
+    /// Both feet in the inertial frame, p_B + R_B r_F (x the state these kinematics are of).
+    #[inline]
+    pub fn feet(&self, x: &State) -> [Vector3<f64>; 2] {
+        [LEFT, RIGHT].map(|s| x.p + x.r * self.legs[s].r_f)
+    }
 }
 
 /// Body-coordinate Jacobian rows of a point r on leg `side` (or on the body when `chain` is

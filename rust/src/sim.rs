@@ -537,7 +537,7 @@ pub fn simulate_walk(
         let failure = lp.tick(pushes, &mut on_td).err();
         let report = lp.report();
         let knee = model.knee_torques_from(&report.x, &report.kin, &report.applied);
-        let feet = [report.x.p + report.x.r * report.kin.legs[0].r_f, report.x.p + report.x.r * report.kin.legs[1].r_f];
+        let feet = report.kin.feet(&report.x);
         if keep && k % rec_every == 0 {
             record(&mut rec, t, report, &knee, &feet);
         }

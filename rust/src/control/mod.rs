@@ -358,7 +358,7 @@ impl Controller {
         let mass = p.total_mass();
         let (c, cv) = model.com_from(x, &prep.frame.kin);
         // The feet only (`Model::points_from` computes every point of the legs).
-        let feet = [LEFT, RIGHT].map(|s| x.p + x.r * prep.frame.kin.legs[s].r_f);
+        let feet = prep.frame.kin.feet(x);
         let w_world = x.r * x.w;
 
         // Landing: latch each foot's first contact; start the standing timer, the thrust ramp
