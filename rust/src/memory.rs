@@ -13,8 +13,16 @@ pub fn available_bytes() -> Option<u64> {
     [address_space_left(), cgroup_left(), system_available()].into_iter().flatten().min()
 }
 
+/// Requests up to this size are not checked: reading the limits takes ≈ 50 µs (three files of
+/// /proc and /sys), far more than most calls, and a process that cannot get 16 MiB more is about
+/// to fail at its next allocation anyway.
+pub const UNCHECKED_BYTES: u128 = 16 << 20;
+
 /// Refuses a request of `bytes` that cannot fit, naming `field` (the argument that sized it).
 pub fn check(field: &str, bytes: u128) -> Result<()> {
+    if bytes <= UNCHECKED_BYTES {
+        return Ok(());
+    }
     let Some(avail) = available_bytes() else { return Ok(()) };
     if bytes > avail as u128 {
         return Err(HarpyError::OutOfMemory { field: field.to_string(), bytes, available: avail });

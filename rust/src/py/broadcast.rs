@@ -293,7 +293,7 @@ macro_rules! zip_collect {
 pub fn map<T, const K: usize, const M: usize>(
     py: Python<'_>,
     args: [&Arg<'_>; K],
-    f: impl Fn(&[f64; K]) -> [T; M] + Sync,
+    f: impl Fn(&[f64; K]) -> [T; M] + Sync + Copy,
 ) -> PyResult<Mapped<T>>
 where
     T: Copy + Send + Sync,
@@ -307,7 +307,7 @@ pub fn map_checked_in<T, const K: usize, const M: usize>(
     py: Python<'_>,
     args: [&Arg<'_>; K],
     check_order: [usize; K],
-    f: impl Fn(&[f64; K]) -> [T; M] + Sync,
+    f: impl Fn(&[f64; K]) -> [T; M] + Sync + Copy,
 ) -> PyResult<Mapped<T>>
 where
     T: Copy + Send + Sync,
@@ -317,6 +317,9 @@ where
     let elem = (size_of::<T>() * M) as u128;
     crate::memory::check_elements("the arguments' broadcast shape", n, elem).map_err(to_py)?;
     let scalar = args.iter().all(|a| a.shape().is_empty());
+    if let Some(out) = map_contiguous(py, &args, &shape, f) {
+        return Ok(Mapped { out, scalar, moderate: true });
+    }
     // Every argument checked (one branch-free pass over each array), scalars captured as values.
     let mut base = [0.0f64; K];
     let mut moderate = true;
@@ -383,6 +386,139 @@ where
             .collect()
     };
     Ok(Mapped { out, scalar, moderate })
+}
+
+/// The common case of `map_checked_in` in one pass over memory: the arrays are the leading
+/// arguments (at most four), each of the broadcast shape and C-contiguous, the rest scalars, and
+/// every value valid and moderate. Each element is checked as it is mapped (its rule's lower
+/// bound and |v| < MODERATE, which also refuses NaN and ±inf), into one flag. None when the case
+/// does not apply or a value is invalid or extreme: the general path then runs (and names it).
+fn map_contiguous<T, const K: usize, const M: usize>(
+    py: Python<'_>,
+    args: &[&Arg<'_>; K],
+    shape: &[usize],
+    f: impl Fn(&[f64; K]) -> [T; M] + Sync + Copy,
+) -> Option<Vec<ArrayD<T>>>
+where
+    T: Copy + Send + Sync,
+{
+    let zipped = args.iter().take_while(|a| a.value().is_none()).count();
+    if zipped == 0 || zipped > 4 || args[zipped..].iter().any(|a| a.value().is_none()) {
+        return None;
+    }
+    let mut base = [0.0f64; K];
+    for k in zipped..K {
+        let v = args[k].value()?;
+        if !(args[k].rule.ok(v) && v.abs() < MODERATE) {
+            return None;
+        }
+        base[k] = v;
+    }
+    let views: Vec<ArrayViewD<'_, f64>> = args[..zipped].iter().map(|a| a.view()).collect();
+    let slices: Vec<&[f64]> =
+        views.iter().map(|v| if v.shape() == shape { v.as_slice() } else { None }).collect::<Option<_>>()?;
+    let rules: [Rule; K] = std::array::from_fn(|k| args[k].rule);
+    if M == 1 {
+        // One output collected straight into its array.
+        let values = contiguous_pass(py, &slices, base, rules, move |v| f(v)[0])?;
+        return Some(vec![ArrayD::from_shape_vec(IxDyn(shape), values).expect("n elements")]);
+    }
+    let results = contiguous_pass(py, &slices, base, rules, f)?;
+    let output = |m: usize| {
+        let values: Vec<T> = results.iter().map(|r| r[m]).collect();
+        ArrayD::from_shape_vec(IxDyn(shape), values).expect("n elements")
+    };
+    Some((0..M).map(output).collect())
+}
+
+/// The test of one argument's values in the contiguous pass, on their IEEE-754 bits: a value is
+/// refused when `(bits & mask) - low` (wrapping) is at least `span`. One form for every rule, so
+/// the fused loop has no branch: |v| < MODERATE (which also refuses NaN and ±inf) for `Finite`,
+/// and the sign clear, not +0, below the bound for `Positive` and `GEff`. `NonNegative` takes +0
+/// up to the bound; −0.0 (which `v >= 0.0` admits) is refused here and admitted by the general
+/// path, so the answer is the same.
+#[derive(Clone, Copy)]
+struct BitTest {
+    mask: u64,
+    low: u64,
+    span: u64,
+}
+
+impl BitTest {
+    fn of(rule: Rule) -> BitTest {
+        let big = MODERATE.to_bits();
+        match rule {
+            Rule::Finite => BitTest { mask: 0x7fff_ffff_ffff_ffff, low: 0, span: big },
+            Rule::Positive(_) | Rule::GEff => BitTest { mask: u64::MAX, low: 1, span: big - 1 },
+            Rule::NonNegative(_) => BitTest { mask: u64::MAX, low: 0, span: big },
+        }
+    }
+
+    #[inline(always)]
+    fn bad(self, v: f64) -> u64 {
+        u64::from((v.to_bits() & self.mask).wrapping_sub(self.low) >= self.span)
+    }
+}
+
+/// `g` over the zipped `slices` (the leading values, `base` the rest), every value tested in the
+/// same loop that maps it (one pass over memory, the flags OR-ed into one word): None if one
+/// fails or Ctrl-C was pressed. Runs of CHUNK_ELEMENTS without the GIL, a Ctrl-C check between
+/// two.
+fn contiguous_pass<U: Copy + Send, const K: usize>(
+    py: Python<'_>,
+    slices: &[&[f64]],
+    base: [f64; K],
+    rules: [Rule; K],
+    g: impl Fn(&[f64; K]) -> U + Sync + Copy,
+) -> Option<Vec<U>> {
+    let tests: [BitTest; K] = std::array::from_fn(|k| BitTest::of(rules[k]));
+    let run = |r: std::ops::Range<usize>, out: &mut Vec<U>| -> bool {
+        // The kernel and the tests copied into this frame: no store in the loop can alias them,
+        // so their loads leave the loop and it vectorises.
+        let (g, t) = (g, tests);
+        let s = |k: usize| &slices[k][r.clone()];
+        let mut bad = 0u64;
+        match slices.len() {
+            1 => out.extend(s(0).iter().map(|&a| {
+                bad |= t[0].bad(a);
+                let mut v = base;
+                v[0] = a;
+                g(&v)
+            })),
+            2 => out.extend(s(0).iter().zip(s(1)).map(|(&a, &b)| {
+                bad |= t[0].bad(a) | t[1].bad(b);
+                let mut v = base;
+                (v[0], v[1]) = (a, b);
+                g(&v)
+            })),
+            3 => out.extend(s(0).iter().zip(s(1)).zip(s(2)).map(|((&a, &b), &c)| {
+                bad |= t[0].bad(a) | t[1].bad(b) | t[2].bad(c);
+                let mut v = base;
+                (v[0], v[1], v[2]) = (a, b, c);
+                g(&v)
+            })),
+            _ => out.extend(s(0).iter().zip(s(1)).zip(s(2)).zip(s(3)).map(|(((&a, &b), &c), &d)| {
+                bad |= t[0].bad(a) | t[1].bad(b) | t[2].bad(c) | t[3].bad(d);
+                let mut v = base;
+                (v[0], v[1], v[2], v[3]) = (a, b, c, d);
+                g(&v)
+            })),
+        }
+        bad == 0
+    };
+    let n = slices[0].len();
+    let mut out: Vec<U> = Vec::new();
+    out.try_reserve_exact(n).ok()?;
+    let mut start = 0;
+    while start < n {
+        let end = (start + CHUNK_ELEMENTS).min(n);
+        let ok = if n > DETACH_ABOVE { py.detach(|| run(start..end, &mut out)) } else { run(start..end, &mut out) };
+        if !ok || py.check_signals().is_err() {
+            return None; // the general path names the bad value, or answers the Ctrl-C
+        }
+        start = end;
+    }
+    Some(out)
 }
 
 /// A float for all-scalar calls, else the array. Results must be finite: valid but extreme

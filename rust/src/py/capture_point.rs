@@ -40,7 +40,7 @@ fn lip_map<const K: usize, const M: usize>(
     py: Python<'_>,
     args: [&Arg<'_>; K],
     lip: [usize; 3],
-    f: impl Fn(&PlanarLip, &[f64; K]) -> [f64; M] + Sync,
+    f: impl Fn(&PlanarLip, &[f64; K]) -> [f64; M] + Sync + Copy,
 ) -> PyResult<(Mapped<f64>, Option<PlanarLip>)> {
     let [i, j, k] = lip;
     let uniform = match (args[i].value(), args[j].value(), args[k].value()) {
@@ -49,8 +49,8 @@ fn lip_map<const K: usize, const M: usize>(
         _ => None,
     };
     Ok(match uniform {
-        Some(l) => (map(py, args, |v| f(&l, v))?, Some(l)),
-        None => (map(py, args, |v| f(&PlanarLip::new_unchecked(v[i], v[j], v[k]), v))?, None),
+        Some(l) => (map(py, args, move |v| f(&l, v))?, Some(l)),
+        None => (map(py, args, move |v| f(&PlanarLip::new_unchecked(v[i], v[j], v[k]), v))?, None),
     })
 }
 
@@ -61,7 +61,7 @@ fn lip_map<const K: usize, const M: usize>(
 fn pendulum_map(
     py: Python<'_>,
     [x, xd, z0, g, a]: [&Arg<'_>; 5],
-    f: impl Fn(&PlanarLip, f64, f64) -> f64 + Sync,
+    f: impl Fn(&PlanarLip, f64, f64) -> f64 + Sync + Copy,
 ) -> PyResult<(Mapped<f64>, Option<PlanarLip>)> {
     let uniform = match (z0.value(), g.value(), a.value()) {
         // Invalid values are left to `map`'s checks, which name them.
@@ -69,14 +69,14 @@ fn pendulum_map(
         _ => None,
     };
     if let Some(l) = uniform {
-        return Ok((map(py, [x, xd, z0, g, a], |v| [f(&l, v[0], v[1])])?, Some(l)));
+        return Ok((map(py, [x, xd, z0, g, a], move |v| [f(&l, v[0], v[1])])?, Some(l)));
     }
     let r = match z0.value() {
         // z0 given once, g' (and a_t) per state: z0 last, so the arrays lead.
-        Some(z) => map_checked_in(py, [x, xd, g, a, z0], [0, 1, 4, 2, 3], |v| {
+        Some(z) => map_checked_in(py, [x, xd, g, a, z0], [0, 1, 4, 2, 3], move |v| {
             [f(&PlanarLip::new_unchecked(z, v[2], v[3]), v[0], v[1])]
         })?,
-        None => map(py, [x, xd, z0, g, a], |v| [f(&PlanarLip::new_unchecked(v[2], v[3], v[4]), v[0], v[1])])?,
+        None => map(py, [x, xd, z0, g, a], move |v| [f(&PlanarLip::new_unchecked(v[2], v[3], v[4]), v[0], v[1])])?,
     };
     Ok((r, None))
 }
