@@ -105,14 +105,22 @@ def main() -> None:
             per_call(lambda: m.accelerations(standing, u_joint, hover_thrust), 20_000, r),
         )
     )
-    for n in (100, 10_000):
-        xs = np.tile(standing, (n, 1))
-        rows.append(
-            (
-                f"HarpyModel.accelerations(xs), per state of a ({n}, 30) stack",
-                per_item(lambda xs=xs: m.accelerations(xs), n, r),
-            )
-        )
+    # Stacks of 10^3 and 10^5 in alternating rounds (a slow minute slows both): the per-state
+    # cost must not grow with the stack (issue 12: within 15 %).
+    stacks = {n: np.tile(standing, (n, 1)) for n in (100, 1_000, 10_000, 100_000)}
+    per_state: dict[int, list[float]] = {n: [] for n in stacks}
+    for xs in stacks.values():  # warm up
+        m.accelerations(xs)
+    for _ in range(r):
+        for n, xs in stacks.items():
+            repeat = max(1, 100_000 // n)
+            t0 = time.perf_counter()
+            for _ in range(repeat):
+                m.accelerations(xs)
+            per_state[n].append((time.perf_counter() - t0) / (repeat * n))
+    for n in stacks:
+        rows.append((f"HarpyModel.accelerations(xs), per state of a ({n}, 30) stack", statistics.median(per_state[n])))
+    growth = statistics.median(per_state[100_000]) / statistics.median(per_state[1_000])
     # The same stack on a zero slope (the same ground, the other terrain variant): a flat ground
     # much slower than this means its evaluation computes the slope's arithmetic on garbage
     # again (terrain.rs, `slope_plane`).
@@ -146,6 +154,8 @@ def main() -> None:
     print("|---|---|")
     for name, t in rows:
         print(f"| {name} | {t * 1e6:.2f} |")
+    print()
+    print(f"Per-state cost of accelerations at 10^5 states per call / at 10^3: {growth:.3f}")
 
 
 if __name__ == "__main__":

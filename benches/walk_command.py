@@ -81,6 +81,8 @@ def _version(python: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--against", help="a Python interpreter with another harpy-rs installed (the 'before')")
+    ap.add_argument("--label", default="this", help="what to call this install in the report")
+    ap.add_argument("--against-label", default="against", help="what to call the other one")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--write-docs", action="store_true")
     args = ap.parse_args()
@@ -97,6 +99,7 @@ def main() -> None:
                 outputs[k] = _outputs(out)
                 print(f"round {r + 1}: {k:7s} {runs[k][-1]['wall']:.2f} s", flush=True)
     same = len({repr(v) for v in outputs.values()}) == 1
+    labels = {"this": args.label, "against": args.against_label}
     med = {k: statistics.median(x["wall"] for x in v) for k, v in runs.items()}
     lines = [
         f"`python benches/walk_command.py{' --against ' + args.against if args.against else ''}`, "
@@ -111,7 +114,7 @@ def main() -> None:
         v = runs[k]
         rounds = ", ".join(f"{x['wall']:.2f}" for x in v)
         lines.append(
-            f"| {k}: {_version(python)} | {med[k]:.2f} | {rounds} | "
+            f"| {labels[k]} ({_version(python)}) | {med[k]:.2f} | {rounds} | "
             f"{statistics.median(x['cpu'] for x in v):.2f} | {statistics.median(x['others'] for x in v):.2f} |"
         )
     if args.against:
