@@ -187,6 +187,16 @@ class WalkResult(_core.WalkRecord):
         another format) raises InvalidInputError naming the file and what is wrong."""
         source = os.fspath(path)
         try:
+            with open(path, "rb") as f:
+                magic = f.read(4)
+            if magic != b"PK\x03\x04":
+                # np.load would read any other file as a pickle and suggest allow_pickle=True
+                what = (
+                    "a single .npy array"
+                    if magic == b"\x93NUM"
+                    else "a file that is not a zip archive (truncated, or of another format)"
+                )
+                raise _core.InvalidInputError(f"{source}: expected a harpy-rs walk result (.npz), got {what}")
             with np.load(path, allow_pickle=False) as z:
                 if "meta" not in z.files:
                     raise _core.InvalidInputError(
@@ -198,7 +208,12 @@ class WalkResult(_core.WalkRecord):
             raise
         except OSError as e:
             raise _core.InvalidInputError(f"{source}: expected a readable walk result, got {e}") from e
-        except (ValueError, KeyError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as e:
+        except zipfile.BadZipFile as e:
+            raise _core.InvalidInputError(
+                f"{source}: expected a harpy-rs walk result (.npz), got a file that is not a zip archive "
+                "(truncated, or of another format)"
+            ) from e
+        except (ValueError, KeyError, EOFError, json.JSONDecodeError) as e:
             raise _core.InvalidInputError(f"{source}: expected a harpy-rs walk result (.npz), got {e}") from e
         if not isinstance(meta, dict):
             raise _core.InvalidInputError(

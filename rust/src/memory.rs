@@ -35,6 +35,20 @@ pub fn check_elements(field: &str, elements: u128, element_bytes: u128) -> Resul
     check(field, elements.saturating_mul(element_bytes))
 }
 
+/// An empty vector with room for `n` elements, sized by `field`: checked against the memory the
+/// process can get, then reserved fallibly (an allocator that still says no is refused too).
+pub fn vec_for<T>(field: &str, n: usize) -> Result<Vec<T>> {
+    let bytes = (n as u128).saturating_mul(size_of::<T>() as u128);
+    check(field, bytes)?;
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| HarpyError::OutOfMemory {
+        field: field.to_string(),
+        bytes,
+        available: available_bytes().unwrap_or(0),
+    })?;
+    Ok(v)
+}
+
 #[cfg(target_os = "linux")]
 fn read_number(path: &str) -> Option<u64> {
     std::fs::read_to_string(path).ok()?.trim().parse().ok()

@@ -1,7 +1,7 @@
 //! Array conversions at the boundary: any array-like in, float64 checked for shape and
 //! finiteness with errors that name the field; row-major buffers out, moved into numpy.
 
-use super::errors::input_err;
+use super::errors::{input_err, to_py};
 use numpy::{PyArray1, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
@@ -62,11 +62,14 @@ pub fn as_f64<'py>(obj: &Bound<'py, PyAny>, field: &str) -> PyResult<PyReadonlyA
 
 /// The values in row-major (logical) order. `as_slice` is the memory order, which is only the
 /// logical one for C-contiguous data (a Fortran-ordered stack would be read transposed).
-fn values(a: &PyReadonlyArrayDyn<'_, f64>) -> Vec<f64> {
+/// The copy is sized first: a broadcast view (stride 0) of a few bytes can stand for terabytes.
+fn values(a: &PyReadonlyArrayDyn<'_, f64>, field: &str) -> PyResult<Vec<f64>> {
+    let mut out = crate::memory::vec_for(field, a.len()).map_err(to_py)?;
     match a.as_slice() {
-        Ok(s) if a.is_c_contiguous() => s.to_vec(),
-        _ => a.as_array().iter().copied().collect(),
+        Ok(s) if a.is_c_contiguous() => out.extend_from_slice(s),
+        _ => out.extend(a.as_array().iter().copied()),
     }
+    Ok(out)
 }
 
 fn check_finite(field: &str, shape: &[usize], data: &[f64]) -> PyResult<()> {
@@ -98,16 +101,16 @@ pub fn item_or_stack(obj: &Bound<'_, PyAny>, field: &str, inner: &[usize]) -> Py
         let n = stack_len(field, &shape, inner)?;
         // SAFETY: the GIL is held for the whole copy, so no Python code can write to the array
         // meanwhile, and this crate never holds a mutable view of an input array.
-        let data = unsafe { arr.as_slice() }
-            .map(<[f64]>::to_vec)
-            .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+        let slice = unsafe { arr.as_slice() }.map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+        let mut data = crate::memory::vec_for(field, slice.len()).map_err(to_py)?;
+        data.extend_from_slice(slice);
         check_finite(field, &shape, &data)?;
         return Ok((data, n));
     }
     let a = as_f64(obj, field)?;
     let shape = a.shape().to_vec();
     let n = stack_len(field, &shape, inner)?;
-    let data = values(&a);
+    let data = values(&a, field)?;
     check_finite(field, &shape, &data)?;
     Ok((data, n))
 }

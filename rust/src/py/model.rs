@@ -69,7 +69,7 @@ pub struct PyModel {
 /// Parses x as one state or a stack of validated states.
 pub(super) fn states(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<(Vec<State>, Option<usize>)> {
     let (data, n) = item_or_stack(obj, field, &[NX])?;
-    let mut out = Vec::with_capacity(n.unwrap_or(1));
+    let mut out = crate::memory::vec_for(field, n.unwrap_or(1)).py()?;
     for (i, chunk) in data.chunks_exact(NX).enumerate() {
         match State::from_slice(field, chunk) {
             Ok(x) => out.push(x),
@@ -104,6 +104,14 @@ fn ground_from(ug: &[f64]) -> [Vector3<f64>; 2] {
     [Vector3::new(ug[0], ug[1], ug[2]), Vector3::new(ug[3], ug[4], ug[5])]
 }
 
+/// The values of a stack's result collected into a vector sized first (refused, not aborted,
+/// when it cannot fit).
+fn sized<T>(count: usize, values: impl Iterator<Item = T>) -> PyResult<Vec<T>> {
+    let mut out = crate::memory::vec_for("x (the stack's results)", count).py()?;
+    out.extend(values);
+    Ok(out)
+}
+
 /// Evaluates `f` per item (GIL released for long stacks), stopping at the first error.
 fn map_items<T: Send>(
     py: Python<'_>,
@@ -113,7 +121,7 @@ fn map_items<T: Send>(
     crate::memory::check_elements("x (the stack's results)", n as u128, size_of::<T>() as u128).py()?;
     // Long stacks run without the GIL and answer Ctrl-C every 4096 items.
     let run = |poll: &dyn Fn() -> bool| -> crate::error::Result<Vec<T>> {
-        let mut out = Vec::with_capacity(n);
+        let mut out = crate::memory::vec_for("x (the stack's results)", n)?;
         for i in 0..n {
             if i % 4096 == 4095 && poll() {
                 return Err(HarpyError::Interrupted);
@@ -291,7 +299,13 @@ impl PyModel {
         let pts = map_items(py, xs.len(), |i| Ok(m.points(&xs[i])))?;
         let d = PyDict::new(py);
         let put = |name: &str, get: &dyn Fn(&crate::model::dynamics::Points) -> Vector3<f64>| -> PyResult<()> {
-            let data: Vec<f64> = pts.iter().flat_map(|p| get(p).as_slice().to_vec()).collect();
+            let data = sized(
+                3 * pts.len(),
+                pts.iter().flat_map(|p| {
+                    let v = get(p);
+                    [v.x, v.y, v.z]
+                }),
+            )?;
             d.set_item(name, array(py, data, &out_shape(n, &[3]))?)
         };
         put("body", &|p| p.body)?;
@@ -312,7 +326,7 @@ impl PyModel {
         let all = map_items(py, xs.len(), |i| Ok(model.point_jacobians(&xs[i])))?;
         let d = PyDict::new(py);
         for (name, kind, s) in [("foot_l", 0, 0), ("foot_r", 0, 1), ("thruster_l", 1, 0), ("thruster_r", 1, 1)] {
-            let data: Vec<f64> = all.iter().flat_map(|j| j[kind][s].iter().flatten().copied()).collect();
+            let data = sized(36 * all.len(), all.iter().flat_map(|j| j[kind][s].iter().flatten().copied()))?;
             d.set_item(name, array(py, data, &out_shape(n, &[3, 12]))?)?;
         }
         Ok(d)
@@ -372,7 +386,7 @@ impl PyModel {
             let g = if given { ground_from(row(&ug, ng, i, 6)) } else { m.ground_forces(&xs[i]) };
             Ok(m.knee_torques(&xs[i], &g))
         })?;
-        let data: Vec<f64> = rows.into_iter().flatten().collect();
+        let data = sized(2 * rows.len(), rows.into_iter().flatten())?;
         Ok(array(py, data, &out_shape(n, &[2]))?.into_any().unbind())
     }
 
@@ -392,8 +406,14 @@ impl PyModel {
                 None => py.None(),
             }),
             Some(n) => {
-                let data: Vec<f64> = vals.iter().flat_map(|c| c.unwrap_or_default().as_slice().to_vec()).collect();
-                let mask: Vec<bool> = vals.iter().flat_map(|c| [c.is_none(); 3]).collect();
+                let data = sized(
+                    3 * n,
+                    vals.iter().flat_map(|c| {
+                        let v = c.unwrap_or_default();
+                        [v.x, v.y, v.z]
+                    }),
+                )?;
+                let mask = sized(3 * n, vals.iter().flat_map(|c| [c.is_none(); 3]))?;
                 let np = py.import("numpy")?;
                 let mask = np.call_method1("array", (mask,))?.call_method1("reshape", ((n, 3),))?;
                 let ma = np.getattr("ma")?.call_method1("MaskedArray", (array(py, data, &[n, 3])?, mask))?;
@@ -470,8 +490,8 @@ impl PyModel {
         let (xs, n) = states(x, "x")?;
         let m = &self.model;
         let rows = map_items(py, xs.len(), |i| Ok(f(m, &xs[i])))?;
-        let a: Vec<f64> = rows.iter().flat_map(|r| r.0).collect();
-        let b: Vec<f64> = rows.iter().flat_map(|r| r.1).collect();
+        let a = sized(A * rows.len(), rows.iter().flat_map(|r| r.0))?;
+        let b = sized(B * rows.len(), rows.iter().flat_map(|r| r.1))?;
         let conv = |v: Vec<f64>, k: usize| -> PyResult<Py<PyAny>> {
             if k == 1 && n.is_none() {
                 Ok(v[0].into_pyobject(py)?.into_any().unbind())

@@ -219,9 +219,10 @@ pub fn simulate_batch_raw(
             }
             None => {
                 let (rec, spec) = ran.next().expect("one result per run");
+                // Named by its Python class, as a refused run's message is.
                 let rec = rec.unwrap_or_else(|e| WalkRecord {
                     status: Status::Error,
-                    message: e.to_string(),
+                    message: to_py(e).to_string(),
                     ..Default::default()
                 });
                 let inputs = RunInputs {

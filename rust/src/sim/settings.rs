@@ -16,8 +16,8 @@ scalar_table! {
         /// friction is beyond its stability bound).
         method: Method = Method::default(), "", Range::ANY;
         /// Record every n-th controller tick; 0 keeps no per-tick channels (the summary and the
-        /// events only: what a batch needs).
-        record_every: usize = 1, "", Range::NON_NEGATIVE;
+        /// events only: what a batch needs). Past the run's ticks, only the first is recorded.
+        record_every: usize = 1, "", Range::closed(0.0, 1e15);
         /// Averages of the summary start at this time (or half the run when it is shorter than
         /// settle + 1 s).
         settle: f64 = 5.0, "s", Range::NON_NEGATIVE;
