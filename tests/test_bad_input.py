@@ -362,7 +362,7 @@ def test_panic_in_process_raises_and_the_interpreter_keeps_working(model: hr.Har
     before = model.accelerations(x_ok)
     for _ in range(2):
         with pytest.raises(BaseException) as e:
-            hr._core._panic_for_test()
+            hr._core._panic_for_test(guarded=False)
         assert type(e.value).__name__ == "PanicException"
         assert type(e.value).__module__ == "pyo3_runtime"
         assert not isinstance(e.value, Exception)  # `except Exception` does not swallow it
@@ -377,12 +377,12 @@ def test_panic_in_a_subprocess_is_an_exception_not_an_abort() -> None:
         """
         import harpy_rs as hr
         try:
-            hr._core._panic_for_test()
+            hr._core._panic_for_test(guarded=False)
         except BaseException as e:
             print("caught", type(e).__module__, type(e).__name__)
         m = hr.HarpyModel()
         print("alive", m.accelerations(hr.standing_state()).shape)
-        hr._core._panic_for_test()  # uncaught: a traceback and exit status 1, not SIGABRT
+        hr._core._panic_for_test(guarded=False)  # uncaught: a traceback and exit status 1, not SIGABRT
         """
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

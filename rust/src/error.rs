@@ -69,3 +69,20 @@ pub fn check_finite(field: &str, values: &[f64]) -> Result<()> {
         Some(i) => Err(HarpyError::input(format!("{field}[{i}]"), "a finite number", values[i])),
     }
 }
+
+/// Runs `f`; a panic in it (a bug) becomes `HarpyError::Internal` with the panic's text, so that
+/// it reaches Python as hr.InternalError (an Exception, unlike pyo3's PanicException) or as a
+/// batch run's status.
+pub fn catch_panic<T>(f: impl FnOnce() -> Result<T>) -> Result<T> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
+        .unwrap_or_else(|payload| Err(HarpyError::Internal(panic_message(&payload))))
+}
+
+/// The text of a caught panic.
+pub fn panic_message(payload: &Box<dyn std::any::Any + Send>) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic without a message".into())
+}

@@ -20,11 +20,15 @@ mod walk;
 
 use pyo3::prelude::*;
 
-/// Raises a Rust panic inside the extension, for the test that the interpreter survives one
-/// (pyo3 turns it into `pyo3_runtime.PanicException`; the crate builds with panic = "unwind").
+/// Panics inside the extension, for the tests: `guarded` (the default), inside the guard that
+/// wraps the core's work (simulations, walks, batches, stacks), which makes it hr.InternalError;
+/// unguarded, pyo3 makes it `pyo3_runtime.PanicException` (the crate builds with panic =
+/// "unwind", so the interpreter survives either).
 #[pyfunction]
-fn _panic_for_test() {
-    panic!("deliberate panic for the interpreter-survives test");
+#[pyo3(signature = (guarded = true))]
+fn _panic_for_test(guarded: bool) -> PyResult<()> {
+    let work = || -> crate::error::Result<()> { panic!("deliberate panic for the interpreter-survives test") };
+    if guarded { crate::error::catch_panic(work).map_err(errors::to_py) } else { work().map_err(errors::to_py) }
 }
 
 /// The state layout as a name → (start, stop) table.

@@ -5,7 +5,7 @@ use super::arrays::{array, fixed, integer, item_or_stack, out_shape, scalar};
 use super::errors::{IntoPyResult, input_err, to_py};
 use super::params::PyParams;
 use super::stacks::{Rows, common_len, fill, state_at};
-use crate::error::HarpyError;
+use crate::error::{HarpyError, catch_panic};
 use crate::model::dynamics::{Inputs, Model};
 use crate::model::state::{NX, State};
 use crate::numerics::integrate::Method;
@@ -131,9 +131,9 @@ fn map_items<T: Send>(
         Ok(out)
     };
     if n > DETACH_ABOVE {
-        py.detach(|| run(&|| Python::attach(|py| py.check_signals().is_err()))).py()
+        py.detach(|| catch_panic(|| run(&|| Python::attach(|py| py.check_signals().is_err())))).py()
     } else {
-        run(&|| false).py()
+        catch_panic(|| run(&|| false)).py()
     }
 }
 
@@ -461,7 +461,9 @@ impl PyModel {
         let traj = py
             .detach(|| {
                 let mut interrupt = || Python::attach(|py| py.check_signals().is_err());
-                sim::simulate_for(model, &x, duration, &stepper, &uj, &ut, &pushes, record_every, &mut interrupt)
+                catch_panic(|| {
+                    sim::simulate_for(model, &x, duration, &stepper, &uj, &ut, &pushes, record_every, &mut interrupt)
+                })
             })
             .py()?;
         if traj.status == Status::Interrupted {

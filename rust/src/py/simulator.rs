@@ -5,7 +5,7 @@ use super::errors::{IntoPyResult, SimulationError, to_py};
 use super::params::PyParams;
 use super::push::pushes_from;
 use super::terrain::PyTerrain;
-use crate::error::HarpyError;
+use crate::error::{HarpyError, catch_panic};
 use crate::model::dynamics::{Inputs, Model};
 use crate::model::state::{NX, State};
 use crate::numerics::integrate::Method;
@@ -87,14 +87,19 @@ impl PySimulator {
         let u = Inputs::from_rows(&uj, &ut);
         let pushes = pushes_from(pushes)?;
         core.check_pushes(&pushes).py()?;
-        if n > 64 {
-            let c: &mut SimulatorCore = &mut core;
+        let c: &mut SimulatorCore = &mut core;
+        let stepped = if n > 64 {
             py.detach(|| {
                 let mut interrupt = || Python::attach(|py| py.check_signals().is_err());
-                c.step(&u, n, &pushes, &mut interrupt)
-            });
+                catch_panic(|| Ok(c.step(&u, n, &pushes, &mut interrupt)))
+            })
         } else {
-            core.step(&u, n, &pushes, &mut || false);
+            catch_panic(|| Ok(c.step(&u, n, &pushes, &mut || false)))
+        };
+        if let Err(e) = stepped {
+            // A bug stopped the step midway: the state is not to be trusted (reset() starts over).
+            core.status = Status::Error;
+            return Err(to_py(e));
         }
         match core.status {
             Status::Ok => array(py, core.x.to_array().to_vec(), &[NX]),

@@ -5,6 +5,7 @@
 
 use super::arrays::{item_or_stack, out_shape, shape_str};
 use super::errors::{IntoPyResult, input_err, to_py};
+use crate::error::catch_panic;
 use crate::model::state::State;
 use numpy::{PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -178,7 +179,11 @@ pub fn fill<'py, const K: usize>(
             Ok(())
         };
         let poll = || Python::attach(|py| py.check_signals().is_err());
-        if count > DETACH_ABOVE { py.detach(|| run(out, &poll)).py()? } else { run(out, &|| false).py()? }
+        if count > DETACH_ABOVE {
+            py.detach(|| catch_panic(|| run(out, &poll))).py()?
+        } else {
+            catch_panic(|| run(out, &|| false)).py()?
+        }
     }
     Ok(arr)
 }

@@ -5,7 +5,7 @@ use super::arrays::{array, common_len, item_or_stack, out_shape, scalar, shape_s
 use super::broadcast::{Arg, Rule};
 use super::errors::{IntoPyResult, input_err, to_py};
 use super::params::PyParams;
-use crate::error::HarpyError;
+use crate::error::{HarpyError, catch_panic};
 use crate::rom::vlip::{LegInput, Vlip};
 use nalgebra::Vector3;
 use numpy::{PyArrayDyn, PyUntypedArrayMethods};
@@ -338,7 +338,7 @@ impl PyVlip {
             };
             model.simulate(&p0v, &v0v, &cv, dt, n_steps, &inputs)
         };
-        let tr = if n_steps > 4096 { py.detach(run) } else { run() }.py()?;
+        let tr = if n_steps > 4096 { py.detach(|| catch_panic(run)) } else { catch_panic(run) }.py()?;
         let n = tr.len();
         Ok(PyVlipTrajectory {
             t: array(py, tr.t, &[n])?.unbind(),

@@ -10,7 +10,7 @@ use super::record::{PyRecordData, RunInputs};
 use super::tables::table_from_dict;
 use super::terrain::PyTerrain;
 use crate::control::ControllerConfig;
-use crate::error::HarpyError;
+use crate::error::{HarpyError, catch_panic};
 use crate::model::dynamics::Model;
 use crate::model::state::{NX, State};
 use crate::sim::batch::RunSpec;
@@ -94,7 +94,7 @@ pub fn simulate_walk_raw<'py>(
                     false
                 })
             };
-            simulate_walk(&model, &x, &cfg, &settings, &pushes, &mut interrupt)
+            catch_panic(|| simulate_walk(&model, &x, &cfg, &settings, &pushes, &mut interrupt))
         })
         .py()?;
     if let Some(e) = callback_error {
@@ -274,8 +274,10 @@ pub fn limit_cycle_raw<'py>(
     let cycles = py
         .detach(|| -> crate::error::Result<Vec<poincare::Cycle>> {
             let interrupt = &mut || Python::attach(|py| py.check_signals().is_err());
-            let lp = ClosedLoop::new(&model, &x, &cfg, dt, method)?;
-            poincare::continuation(lp, &configs, &search, interrupt)
+            catch_panic(|| {
+                let lp = ClosedLoop::new(&model, &x, &cfg, dt, method)?;
+                poincare::continuation(lp, &configs, &search, interrupt)
+            })
         })
         .py()?;
     let n = SECTION_DIM;

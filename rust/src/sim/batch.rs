@@ -4,7 +4,7 @@
 //! the batch promptly (Ctrl-C): unfinished runs come back with status "interrupted".
 
 use crate::control::ControllerConfig;
-use crate::error::{HarpyError, Result};
+use crate::error::{HarpyError, Result, catch_panic};
 use crate::model::dynamics::Model;
 use crate::model::state::State;
 use crate::sim::closed_loop::simulate_walk;
@@ -38,10 +38,9 @@ pub fn run_batch(specs: &[RunSpec], threads: Option<usize>, stop: &AtomicBool) -
                 }
                 let mut interrupt = |_: f64| stop.load(Ordering::Relaxed);
                 // A panic (a bug) is this run's error, never the batch's.
-                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                catch_panic(|| {
                     simulate_walk(&spec.model, &spec.x0, &spec.config, &spec.settings, &spec.pushes, &mut interrupt)
-                }))
-                .unwrap_or_else(|payload| Err(HarpyError::Internal(panic_message(&payload))))
+                })
             })
             .collect::<Vec<_>>()
     };
@@ -58,15 +57,6 @@ pub fn run_batch(specs: &[RunSpec], threads: Option<usize>, stop: &AtomicBool) -
             Ok(pool.install(work))
         }
     }
-}
-
-/// The text of a caught panic.
-pub fn panic_message(payload: &Box<dyn std::any::Any + Send>) -> String {
-    payload
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "a panic without a message".into())
 }
 
 fn interrupted() -> WalkRecord {
