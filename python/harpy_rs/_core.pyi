@@ -838,11 +838,14 @@ def simulate_walk_raw(
     ``x0`` None starts from the standing pose ``drop_height`` above the ground. A fall or blow-up
     ends the run with a status; it does not raise. Returns the record, for ``WalkRecord``."""
 
-def simulate_batch_raw(runs: list[dict[str, Any]], threads: int | None = None) -> list[RecordData]:
+def simulate_batch_raw(
+    runs: list[dict[str, Any]], threads: int | None = None, check_only: bool = False
+) -> list[RecordData]:
     """Many walks on a rayon pool with the GIL released, one record per run in order. Each run is
     a dict with keys params, terrain, x0, config (dict), settings (dict; record_every 0: summary
     and events only) and pushes; a run that cannot start or fails inside the core has status
-    "error" with the reason in its message. The public entry point is
+    "error" with the reason in its message. ``check_only``: every check a run makes before its
+    first tick and no tick (statuses "ok" or "error"). The public entry point is
     ``harpy_rs.simulate_batch``."""
 
 def perturb_state(
@@ -896,9 +899,9 @@ def limit_cycle_raw(
     history_z (h, k) (the settling strides, first config only); the public entry point is in
     ``harpy_rs.analysis``."""
 
-def _panic_for_test() -> None:
-    """Raises a Rust panic inside the extension (``pyo3_runtime.PanicException``), for the test
-    that the interpreter survives one."""
+def _panic_for_test(guarded: bool = True) -> None:
+    """Panics inside the extension, for the tests: guarded (the core's work is), it raises
+    InternalError; unguarded, ``pyo3_runtime.PanicException`` (a BaseException)."""
 
 def _push_check_comparisons(pushes: object, dt: float) -> int:
     """The comparisons that checking ``pushes`` against the step ``dt`` makes (raises what the

@@ -37,7 +37,10 @@ def params_from_toml(path: str | os.PathLike[str]) -> _core.Params:
     base = fields.pop("preset", "harpy")
     if not isinstance(base, str):
         raise _core.InvalidInputError(f"{source}: preset: expected a preset name, got {base!r}")
-    return _core.Params.from_dict(fields, base)
+    try:
+        return _core.Params.from_dict(fields, base)
+    except _core.HarpyError as e:  # the same class, the file named first
+        raise type(e)(f"{source}: {e}") from e
 
 
 def _to_urdf(params: _core.Params, path: str | os.PathLike[str], **options: Any) -> Path:

@@ -626,8 +626,8 @@ def _metrics(res: Any) -> dict[str, Any]:
     return row
 
 
-def _batch_runs(payload: dict[str, Any], duration: float | None = None) -> list[dict[str, Any]]:
-    """simulate_batch runs from a payload (duration overridden when given: the dry run's 0)."""
+def _batch_runs(payload: dict[str, Any]) -> list[dict[str, Any]]:
+    """simulate_batch runs from a payload."""
     params = [_core.Params.from_dict(d) for d in payload["params"]]
     terrains: dict[str, _core.Terrain | None] = {}
     runs = []
@@ -638,8 +638,6 @@ def _batch_runs(payload: dict[str, Any], duration: float | None = None) -> list[
             terrains[tk] = _terrain(t)
         run = {k: r[k] for k in SETTING_FIELDS if k != "terrain"}
         run.update(params=params[r["params"]], config=r["config"], terrain=terrains[tk], pushes=r["pushes"])
-        if duration is not None:
-            run["duration"] = duration
         if r["x0"] is not None:
             run["x0"] = np.array(r["x0"], dtype=float)
         runs.append(run)
@@ -926,9 +924,10 @@ def _prepare_checkpoint(
 
 
 def _dry_run(plan: _Plan, ids: Sequence[int]) -> list[str]:
-    """Checks every run among `ids` — its parameters, config, settings, start state and pushes —
-    with a zero-length run in the core: bad input raises here, naming the run, before anything is
-    written. Returns the summary's metric names."""
+    """Checks every run among `ids` — its parameters, config, settings (the duration in whole
+    controller periods included), start state and pushes — with the core's checks of a walk
+    before its first tick: bad input raises here, naming the run, before anything is written.
+    Returns the summary's metric names."""
     for i in ids:
         try:
             plan.params(plan.runs[i])
@@ -939,10 +938,10 @@ def _dry_run(plan: _Plan, ids: Sequence[int]) -> list[str]:
             payload = plan.payload(chunk)
         except _core.HarpyError as e:  # a start state that cannot be made or perturbed
             raise type(e)(f"sweep: {e}") from None
-        checks = _walk.simulate_batch(_batch_runs(payload, duration=0.0), threads=1)
-        for i, res in zip(chunk, checks, strict=True):
-            if res.status == "error":
-                raise _core.InvalidInputError(f"run {i} ({_describe(plan.runs[i])}): {res.message}")
+        refusals = _walk.check_batch(_batch_runs(payload))
+        for i, message in zip(chunk, refusals, strict=True):
+            if message:
+                raise _core.InvalidInputError(f"run {i} ({_describe(plan.runs[i])}): {message}")
     return [f.name for f in SUMMARY_FIELDS if f.name != "settle"]
 
 

@@ -405,6 +405,21 @@ def simulate_batch(
     `records=False` (default) only the summary and the events are kept, so memory stays
     bounded; `records=True` keeps every `record_every`-th tick too. Ctrl-C stops promptly.
     """
+    specs = _batch_specs(runs, records, record_every, defaults)
+    return [WalkResult(data) for data in _core.simulate_batch_raw(specs, threads)]
+
+
+def check_batch(runs: Iterable[Mapping[str, Any]], **defaults: Any) -> list[str]:
+    """What `simulate_batch` would say of each run before its first tick: "" for a run that
+    would start, else the reason it is refused ("Class: message"). Runs nothing."""
+    specs = _batch_specs(runs, False, 1, defaults)
+    return [WalkResult(r).message for r in _core.simulate_batch_raw(specs, 1, check_only=True)]
+
+
+def _batch_specs(
+    runs: Iterable[Mapping[str, Any]], records: bool, record_every: int, defaults: Mapping[str, Any]
+) -> list[dict[str, Any]]:
+    """The core's run dicts of simulate_batch's arguments (a misspelt key raises here)."""
     unknown = set(defaults) - _RUN_KEYS
     if unknown:
         raise _core.InvalidInputError(
@@ -434,4 +449,4 @@ def simulate_batch(
                 "pushes": r.get("pushes"),
             }
         )
-    return [WalkResult(data) for data in _core.simulate_batch_raw(specs, threads)]
+    return specs

@@ -63,11 +63,22 @@ pub fn as_f64<'py>(obj: &Bound<'py, PyAny>, field: &str) -> PyResult<PyReadonlyA
 /// The values in row-major (logical) order. `as_slice` is the memory order, which is only the
 /// logical one for C-contiguous data (a Fortran-ordered stack would be read transposed).
 /// The copy is sized first: a broadcast view (stride 0) of a few bytes can stand for terabytes.
+/// Other layouts are copied row by row of the first axis, with a Ctrl-C check every
+/// `POLL_ROWS` rows (a strided copy of a large stack takes seconds).
 fn values(a: &PyReadonlyArrayDyn<'_, f64>, field: &str) -> PyResult<Vec<f64>> {
+    const POLL_ROWS: usize = 1 << 14;
     let mut out = crate::memory::vec_for(field, a.len()).map_err(to_py)?;
     match a.as_slice() {
         Ok(s) if a.is_c_contiguous() => out.extend_from_slice(s),
-        _ => out.extend(a.as_array().iter().copied()),
+        _ if a.ndim() == 0 => out.extend(a.as_array().iter().copied()),
+        _ => {
+            for (i, row) in a.as_array().outer_iter().enumerate() {
+                if i % POLL_ROWS == POLL_ROWS - 1 {
+                    a.py().check_signals()?;
+                }
+                out.extend(row.iter().copied());
+            }
+        }
     }
     Ok(out)
 }

@@ -149,11 +149,12 @@ fn spec_from(i: usize, d: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
 /// core is that run's status "error", with the reason in its message; the others go on.
 /// Ctrl-C stops the batch promptly.
 #[pyfunction]
-#[pyo3(signature = (runs, threads = None))]
+#[pyo3(signature = (runs, threads = None, check_only = false))]
 pub fn simulate_batch_raw(
     py: Python<'_>,
     runs: &Bound<'_, PyList>,
     threads: Option<&Bound<'_, PyAny>>,
+    check_only: bool,
 ) -> PyResult<Vec<PyRecordData>> {
     let threads = match threads {
         Some(t) if !t.is_none() => Some(super::arrays::integer(t, "threads", 1, u32::MAX as u64)? as usize),
@@ -173,6 +174,46 @@ pub fn simulate_batch_raw(
             }
             Err(e) => refused.push(Some(e.to_string())),
         }
+    }
+    let default_inputs = || RunInputs {
+        settings: WalkSettings::default(),
+        config: ControllerConfig::default(),
+        params: Default::default(),
+        pushes: vec![],
+    };
+    if check_only {
+        // Every check a run makes before its first tick, and no tick: a sweep's dry run.
+        let mut specs = specs.into_iter();
+        return Ok(refused
+            .into_iter()
+            .map(|r| {
+                let (status, message, inputs) = match r {
+                    Some(message) => (Status::Error, message, None),
+                    None => {
+                        let spec = specs.next().expect("one spec per accepted run");
+                        let checked = crate::sim::closed_loop::check_walk(
+                            &spec.model,
+                            &spec.x0,
+                            &spec.config,
+                            &spec.settings,
+                            &spec.pushes,
+                        );
+                        let inputs = RunInputs {
+                            settings: spec.settings,
+                            config: spec.config,
+                            params: spec.model.params,
+                            pushes: spec.pushes,
+                        };
+                        match checked {
+                            Ok(()) => (Status::Ok, String::new(), Some(inputs)),
+                            Err(e) => (Status::Error, to_py(e).to_string(), Some(inputs)),
+                        }
+                    }
+                };
+                let rec = WalkRecord { status, message, ..Default::default() };
+                PyRecordData::new(rec, inputs.unwrap_or_else(default_inputs))
+            })
+            .collect());
     }
     let stop = std::sync::atomic::AtomicBool::new(false);
     let results = py.detach(|| {
@@ -205,12 +246,6 @@ pub fn simulate_batch_raw(
         return Err(to_py(HarpyError::Interrupted));
     }
     let mut ran = results.into_iter().zip(specs);
-    let default_inputs = || RunInputs {
-        settings: WalkSettings::default(),
-        config: ControllerConfig::default(),
-        params: Default::default(),
-        pushes: vec![],
-    };
     Ok(refused
         .into_iter()
         .map(|r| match r {

@@ -263,6 +263,45 @@ fn record_tick(ch: &mut Channels, t: f64, r: &TickReport, knee: &[f64; 2], step_
     }
 }
 
+/// Rows the record of `n_ticks` ticks takes: every record_every-th, and room for the last.
+fn record_rows(n_ticks: usize, settings: &WalkSettings) -> usize {
+    n_ticks / settings.record_every.max(1) + 2
+}
+
+/// Every check a walk makes before its first tick (settings, pushes, the start, the controller,
+/// the duration in whole periods, the record's size): the loop and its tick count.
+fn start_walk<'m>(
+    model: &'m Model,
+    x0: &State,
+    cfg: &ControllerConfig,
+    settings: &WalkSettings,
+    pushes: &[Push],
+) -> Result<(ClosedLoop<'m>, usize)> {
+    settings.validate()?;
+    validate_pushes(pushes, settings.dt)?;
+    let lp = ClosedLoop::new(model, x0, cfg, settings.dt, settings.method)?;
+    let n_ticks = ticks_in(settings.duration, cfg.control_dt)?;
+    if settings.record_every > 0 {
+        crate::memory::check_elements(
+            "duration (the record of every record_every-th tick)",
+            record_rows(n_ticks, settings) as u128,
+            Channels::row_bytes() as u128,
+        )?;
+    }
+    Ok((lp, n_ticks))
+}
+
+/// The checks of `simulate_walk` without the run: Ok when it would start.
+pub fn check_walk(
+    model: &Model,
+    x0: &State,
+    cfg: &ControllerConfig,
+    settings: &WalkSettings,
+    pushes: &[Push],
+) -> Result<()> {
+    start_walk(model, x0, cfg, settings, pushes).map(|_| ())
+}
+
 /// Runs the walking controller in closed loop from x0. Never fails on a fall or a blow-up:
 /// those end the run with their status and the last good state recorded.
 pub fn simulate_walk(
@@ -273,21 +312,12 @@ pub fn simulate_walk(
     pushes: &[Push],
     interrupt: &mut dyn FnMut(f64) -> bool,
 ) -> Result<WalkRecord> {
-    settings.validate()?;
-    validate_pushes(pushes, settings.dt)?;
-    let mut lp = ClosedLoop::new(model, x0, cfg, settings.dt, settings.method)?;
-    let n_ticks = ticks_in(settings.duration, cfg.control_dt)?;
+    let (mut lp, n_ticks) = start_walk(model, x0, cfg, settings, pushes)?;
     let keep = settings.record_every > 0;
     let rec_every = settings.record_every.max(1);
     let mut rec = WalkRecord::default();
     if keep {
-        let rows = n_ticks / rec_every + 2;
-        crate::memory::check_elements(
-            "duration (the record of every record_every-th tick)",
-            rows as u128,
-            Channels::row_bytes() as u128,
-        )?;
-        rec.channels.reserve(rows);
+        rec.channels.reserve(record_rows(n_ticks, settings));
     }
     let mut schedule = PushSchedule::new(pushes);
     let mut acc = SummaryAccumulator::new(settings);
