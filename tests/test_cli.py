@@ -121,3 +121,16 @@ def test_walk_refuses_unknown_settings_naming_them(tmp_path, capsys) -> None:
         cli.main(args + ["--set", "no_such_gain=1"])
     assert cli.main(args + ["--set", "step_time=-1"]) == 2
     assert "step_time" in capsys.readouterr().err
+
+
+def test_walk_on_the_lab_preset_walks_with_its_height_and_set_overrides_it(tmp_path, capsys) -> None:
+    # The lab model walks only for z0 in about 0.61-0.65 m (docs/parameters.md): the CLI's
+    # preset height must be one of them, and --set must win over it (and silence the note).
+    args = ["walk", "--params", "lab", "--duration", "8", "--no-figures", "--no-progress"]
+    assert cli.main(args + ["--out", str(tmp_path / "a")]) == 0
+    assert "controller z0 = 0.62" in capsys.readouterr().out
+    r = hr.WalkResult.load(tmp_path / "a" / "walk.npz")
+    assert r.status == "ok" and r.config["z0"] == 0.62 and r.summary()["mean_speed"] > 0.2
+    assert cli.main(args + ["--out", str(tmp_path / "b"), "--set", "z0=0.63"]) == 0
+    assert "note: preset" not in capsys.readouterr().out
+    assert hr.WalkResult.load(tmp_path / "b" / "walk.npz").config["z0"] == 0.63

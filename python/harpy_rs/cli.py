@@ -28,8 +28,8 @@ from ._io import atomic_write_text
 
 _PRESETS = ("harpy", "lab")
 # The controller's defaults are tuned for the harpy preset. The lab model stands taller (CoM
-# 0.59 m against 0.56 m) and loses lateral balance below z0 ≈ 0.6 m (docs/parameters.md).
-_PRESET_CONFIG = {"lab": {"z0": 0.6}}
+# 0.59 m against 0.56 m) and walks only for z0 in ≈ 0.61–0.65 m (docs/parameters.md).
+_PRESET_CONFIG = {"lab": {"z0": 0.62}}
 
 
 def _load_params(args: argparse.Namespace) -> _core.Params:
@@ -107,13 +107,14 @@ def cmd_walk(args: argparse.Namespace) -> int:
     params = _load_params(args)
     config = _load_config(args.config)
     preset = args.params if args.params in _PRESETS else (None if args.params else args.preset)
+    config.update(_set_option(spec) for spec in args.set)
     for k, v in _PRESET_CONFIG.get(preset or "", {}).items():
         if k not in config:
             config[k] = v
             print(
-                f"note: preset {preset}: controller {k} = {v} (the defaults are tuned for the harpy preset; --config overrides)"
+                f"note: preset {preset}: controller {k} = {v} (the defaults are tuned for the harpy preset; "
+                f"--set {k}=VALUE or --config overrides)"
             )
-    config.update(_set_option(spec) for spec in args.set)
     for name in _WALK_CONTROLLER_OPTIONS:
         if getattr(args, name) is not None:
             config[name] = getattr(args, name)
