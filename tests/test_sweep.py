@@ -137,15 +137,21 @@ def test_file_has_one_sorted_row_a_run_with_parameters_seed_metrics_and_metadata
     assert [a["key"] for a in m["grid"]["axes"]] == ["thrust_fraction", "mu_s", "pushes", "seed"]
 
 
-def test_every_parameter_setting_and_metric_has_a_unit() -> None:
-    # A field added to Params, ControllerConfig or the walk summary must get its unit here.
-    metrics = [k for k in hr.simulate_batch([{}], duration=0.0)[0].summary_data if k != "settle"]
-    missing = [
-        k
-        for k in [*sweep_mod.PARAM_FIELDS, *sweep_mod.CONFIG_FIELDS, *metrics]
-        if k not in sweep_mod._PARAM_UNITS and k not in sweep_mod._CONFIG_UNITS and k not in sweep_mod._OTHER_UNITS
-    ]
-    assert missing == []
+def test_every_column_has_the_unit_its_table_declares(reference: Path) -> None:
+    # Units come from the core's tables (parameters, controller, run settings, summary); a
+    # column without one makes writing the file fail, so a new field cannot go without.
+    res = hr.read_sweep(reference)
+    units = res.units
+    assert set(res.table.column_names) <= set(units)
+    for f in hr._schema.SUMMARY_FIELDS:
+        if f.name != "settle":
+            assert units[f.name] == f.unit, f.name
+    for f in hr._schema.PARAM_FIELDS:
+        if f.name in units:
+            assert units[f.name] == f.unit, f.name
+    assert [sweep_mod._unit(k) for k in ("converged_strides", "method", "dt")] == ["count", "name", "s"]
+    with pytest.raises(KeyError, match="no_such_column"):
+        sweep_mod._unit("no_such_column")
 
 
 def test_a_row_is_the_run_done_alone(reference: Path) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from ._schema import RUN_DEFAULTS
 from .walk import ControllerConfig, _config_dict
 
 __all__ = ["LimitCycle", "PushStudy", "limit_cycle", "push_recovery_study"]
@@ -90,8 +91,8 @@ def limit_cycle(
     tol: float = 1e-10,
     continuation: Sequence[ControllerConfig | Mapping[str, Any]] = (),
     x0: ArrayLike | None = None,
-    dt: float = 1e-3,
-    method: str = "verlet",
+    dt: float = RUN_DEFAULTS["dt"],
+    method: str = RUN_DEFAULTS["method"],
 ) -> LimitCycle:
     """Certifies the walk's limit cycle: fixed point of the return map and Floquet multipliers.
 
@@ -109,7 +110,7 @@ def limit_cycle(
     p = params if params is not None else _core.Params.default()
     cfg = _config_dict(config, speed=speed, thrust_fraction=thrust_fraction)
     if x0 is None:
-        x0 = _core.standing_state(p, clearance=0.02)
+        x0 = _core.standing_state(p, clearance=RUN_DEFAULTS["drop_height"])
     steps = [_as_cfg(c) for c in continuation]
     raws = _core.limit_cycle_raw(p, x0, cfg, float(dt), method, settle_strides, eps, newton_steps, tol, steps)
     branch = []

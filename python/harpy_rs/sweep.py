@@ -25,8 +25,9 @@ slowest (``itertools.product`` order); a list of dicts is an explicit list of ru
 - ``"seed"``: integers k >= 0; run k's initial state is perturbed with child k of
   ``numpy.random.SeedSequence(seed).spawn(n)`` (any n > k; ``seed`` is the keyword argument,
   the root). See "Seeds" below;
-- the settings ``"duration"``, ``"dt"``, ``"method"``, ``"settle"``, ``"drop_height"``,
-  ``"terrain"`` (a ``harpy_rs.Terrain`` or None) and, in explicit lists and keyword defaults,
+- the run settings (``SETTING_FIELDS``: the core's but ``record_every`` — ``"duration"``,
+  ``"dt"``, ``"method"``, ``"settle"``, ``"drop_height"``, ``"converged_tol"``,
+  ``"converged_strides"`` — and ``"terrain"``, a ``harpy_rs.Terrain`` or None) and, in explicit lists and keyword defaults,
   ``"x0"`` (30 numbers) and ``"label"`` (a string kept as a column).
 
 Keyword arguments (``**defaults``) fix any of these names for every run (``m_b=3.1``,
@@ -122,7 +123,7 @@ import numpy as np
 from . import _core
 from . import walk as _walk
 from ._io import atomic_open, atomic_path
-from ._schema import CONTROLLER_FIELDS, RUN_DEFAULTS, SUMMARY_FIELDS
+from ._schema import CONTROLLER_FIELDS, RUN_DEFAULTS, RUN_FIELDS, SUMMARY_FIELDS
 from ._schema import PARAM_FIELDS as _PARAM_TABLE
 from .walk import ControllerConfig, simulate_batch
 
@@ -157,6 +158,10 @@ assert not (set(PARAM_FIELDS) & set(CONFIG_FIELDS)), "Params and ControllerConfi
 
 _PARAM_UNITS = {f.name: f.unit for f in _PARAM_TABLE}
 _CONFIG_UNITS = {f.name: f.unit or f.summary for f in CONTROLLER_FIELDS}
+# Units of the columns: the core's tables (a run setting without a unit is a count, or a name
+# for a text setting), then the columns a sweep adds.
+_SETTING_UNITS = {f.name: f.unit or ("name" if f.dtype == "str" else "count") for f in RUN_FIELDS}
+_SUMMARY_UNITS = {f.name: f.unit for f in SUMMARY_FIELDS}
 _OTHER_UNITS = {
     "run_id": "index in the expanded grid",
     "preset": "name",
@@ -165,35 +170,19 @@ _OTHER_UNITS = {
     "seed": "child index of SeedSequence(root seed)",
     "x0": "state (30,), SI, the layout of docs/model.md",
     "label": "name",
-    "duration": "s",
-    "dt": "s",
-    "method": "name",
-    "settle": "s",
-    "drop_height": "m",
     "terrain": "description, m",
     "status": "ok | fallen | diverged | error",
     "message": "text",
     "t_end": "s",
     "steps": "count",
-    "mean_speed": "m/s",
-    "lateral_drift_max": "m",
-    "step_time_mean": "s",
-    "step_length_mean": "m",
-    "cost_of_transport": "1",
-    "thrust_impulse_per_m": "N*s/m",
-    "stride_change_last": "SI (max-norm over the reduced state)",
-    "converged_at": "s",
-    "foot_slip_max": "m",
-    "foot_slip_mean": "m",
-    "peak_hip_torque": "N*m",
-    "peak_knee_torque": "N*m",
-    "peak_thrust": "N",
-    "thrust_saturated_fraction": "1",
-    "peak_ground_force": "N",
-    "late_peak_hip_torque": "N*m",
-    "late_peak_knee_torque": "N*m",
-    "late_peak_ground_force": "N",
 }
+
+
+def _unit(column: str) -> str:
+    for table in (_PARAM_UNITS, _CONFIG_UNITS, _SETTING_UNITS, _SUMMARY_UNITS, _OTHER_UNITS):
+        if column in table:
+            return table[column]
+    raise KeyError(f"no unit declared for the column {column!r}")
 
 
 class SweepChangedError(_core.InvalidInputError):
@@ -719,9 +708,9 @@ def _rows_table(pa: Any, schema: Any, plan: _Plan, ids: Sequence[int], rows: Seq
 
 
 def _metadata(plan: _Plan, metric_names: Sequence[str]) -> bytes:
-    units = {"run_id": _OTHER_UNITS["run_id"]}
-    for k in [*plan.columns, "seed", "status", "message", "t_end", "steps", *metric_names]:
-        units[k] = _PARAM_UNITS.get(k) or _CONFIG_UNITS.get(k) or _OTHER_UNITS.get(k, "SI")
+    units = {
+        k: _unit(k) for k in ["run_id", *plan.columns, "seed", "status", "message", "t_end", "steps", *metric_names]
+    }
     base = plan.base
     params_full = (
         base["params"]
@@ -959,7 +948,7 @@ def sweep(
     executor: cf.Executor | None = None,
     *,
     path: str | os.PathLike[str],
-    duration: float = 10.0,
+    duration: float = RUN_DEFAULTS["duration"],
     seed: int | Sequence[int] = 0,
     perturbation: Mapping[str, float] | None = None,
     chunk_size: int | None = None,

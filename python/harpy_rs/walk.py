@@ -353,7 +353,7 @@ class WalkController(_core.WalkController):
         *,
         speed: float | None = None,
         thrust_fraction: float | None = None,
-        drop_height: float = 0.02,
+        drop_height: float = RUN_DEFAULTS["drop_height"],
         terrain: _core.Terrain | None = None,
     ) -> WalkController:
         p = params if params is not None else _core.Params.default()
