@@ -428,6 +428,7 @@ INTERRUPT_CHILD = textwrap.dedent(
         "batch with many threads": lambda: hr.simulate_batch([{"duration": 2000.0}] * 2, threads=64),
         "broadcast time_to_fall": lambda: hr.time_to_fall(
             np.zeros((1, 6000)), np.full((6000, 1), 0.1), 0.5, 9.81, 0.3),
+        "contiguous lip_state": lambda: hr.lip_state(np.zeros(60_000_000), 0.1, 0.5, 0.5, 9.81),
         "stack of accelerations": lambda: m.accelerations(np.broadcast_to(x, (2_000_000, 30))),
         "simulator steps": lambda: hr.Simulator(p, hr.standing_state(p, clearance=2.0), 1e-4).step(n=10**9),
         "limit cycle": lambda: hr.analysis.limit_cycle(newton_steps=1000, tol=1e-300, settle_strides=10**6)
@@ -454,6 +455,7 @@ INTERRUPT_CHILD = textwrap.dedent(
         "batch on one thread",
         "batch with many threads",
         "broadcast time_to_fall",
+        "contiguous lip_state",
         "stack of accelerations",
         "simulator steps",
     ],

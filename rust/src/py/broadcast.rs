@@ -14,8 +14,9 @@ use pyo3::types::{PyBool, PyFloat, PyInt};
 /// Loops over more elements than this release the GIL.
 const DETACH_ABOVE: usize = 1 << 14;
 
-/// Longer loops run in blocks of about this many elements, checking for Ctrl-C between two.
-const CHUNK_ELEMENTS: usize = 1 << 22;
+/// Longer loops run in blocks of about this many elements, checking for Ctrl-C between two: the
+/// slowest kernel (time_to_fall on broadcast views, ≈ 70 ns an element) takes ≈ 40 ms a block.
+const CHUNK_ELEMENTS: usize = 1 << 19;
 
 /// What a value must satisfy.
 #[derive(Clone, Copy)]
@@ -317,7 +318,7 @@ where
     let elem = (size_of::<T>() * M) as u128;
     crate::memory::check_elements("the arguments' broadcast shape", n, elem).map_err(to_py)?;
     let scalar = args.iter().all(|a| a.shape().is_empty());
-    if let Some(out) = map_contiguous(py, &args, &shape, f) {
+    if let Some(out) = map_contiguous(py, &args, &shape, f)? {
         return Ok(Mapped { out, scalar, moderate: true });
     }
     // Every argument checked (one branch-free pass over each array), scalars captured as values.
@@ -393,42 +394,45 @@ where
 /// every value valid and moderate. Each element is checked as it is mapped (its rule's lower
 /// bound and |v| < MODERATE, which also refuses NaN and ±inf), into one flag. None when the case
 /// does not apply or a value is invalid or extreme: the general path then runs (and names it).
+/// A Ctrl-C is the error.
 fn map_contiguous<T, const K: usize, const M: usize>(
     py: Python<'_>,
     args: &[&Arg<'_>; K],
     shape: &[usize],
     f: impl Fn(&[f64; K]) -> [T; M] + Sync + Copy,
-) -> Option<Vec<ArrayD<T>>>
+) -> PyResult<Option<Vec<ArrayD<T>>>>
 where
     T: Copy + Send + Sync,
 {
     let zipped = args.iter().take_while(|a| a.value().is_none()).count();
     if zipped == 0 || zipped > 4 || args[zipped..].iter().any(|a| a.value().is_none()) {
-        return None;
+        return Ok(None);
     }
     let mut base = [0.0f64; K];
     for k in zipped..K {
-        let v = args[k].value()?;
-        if !(args[k].rule.ok(v) && v.abs() < MODERATE) {
-            return None;
+        match args[k].value() {
+            Some(v) if args[k].rule.ok(v) && v.abs() < MODERATE => base[k] = v,
+            _ => return Ok(None),
         }
-        base[k] = v;
     }
     let views: Vec<ArrayViewD<'_, f64>> = args[..zipped].iter().map(|a| a.view()).collect();
-    let slices: Vec<&[f64]> =
-        views.iter().map(|v| if v.shape() == shape { v.as_slice() } else { None }).collect::<Option<_>>()?;
+    let Some(slices) =
+        views.iter().map(|v| if v.shape() == shape { v.as_slice() } else { None }).collect::<Option<Vec<_>>>()
+    else {
+        return Ok(None);
+    };
     let rules: [Rule; K] = std::array::from_fn(|k| args[k].rule);
     if M == 1 {
         // One output collected straight into its array.
         let values = contiguous_pass(py, &slices, base, rules, move |v| f(v)[0])?;
-        return Some(vec![ArrayD::from_shape_vec(IxDyn(shape), values).expect("n elements")]);
+        return Ok(values.map(|v| vec![ArrayD::from_shape_vec(IxDyn(shape), v).expect("n elements")]));
     }
-    let results = contiguous_pass(py, &slices, base, rules, f)?;
+    let Some(results) = contiguous_pass(py, &slices, base, rules, f)? else { return Ok(None) };
     let output = |m: usize| {
         let values: Vec<T> = results.iter().map(|r| r[m]).collect();
         ArrayD::from_shape_vec(IxDyn(shape), values).expect("n elements")
     };
-    Some((0..M).map(output).collect())
+    Ok(Some((0..M).map(output).collect()))
 }
 
 /// The test of one argument's values in the contiguous pass, on their IEEE-754 bits: a value is
@@ -462,15 +466,15 @@ impl BitTest {
 
 /// `g` over the zipped `slices` (the leading values, `base` the rest), every value tested in the
 /// same loop that maps it (one pass over memory, the flags OR-ed into one word): None if one
-/// fails or Ctrl-C was pressed. Runs of CHUNK_ELEMENTS without the GIL, a Ctrl-C check between
-/// two.
+/// fails (or the output cannot be reserved), the KeyboardInterrupt if Ctrl-C was pressed. Runs
+/// of CHUNK_ELEMENTS without the GIL, a Ctrl-C check between two.
 fn contiguous_pass<U: Copy + Send, const K: usize>(
     py: Python<'_>,
     slices: &[&[f64]],
     base: [f64; K],
     rules: [Rule; K],
     g: impl Fn(&[f64; K]) -> U + Sync + Copy,
-) -> Option<Vec<U>> {
+) -> PyResult<Option<Vec<U>>> {
     let tests: [BitTest; K] = std::array::from_fn(|k| BitTest::of(rules[k]));
     let run = |r: std::ops::Range<usize>, out: &mut Vec<U>| -> bool {
         // The kernel and the tests copied into this frame: no store in the loop can alias them,
@@ -508,17 +512,20 @@ fn contiguous_pass<U: Copy + Send, const K: usize>(
     };
     let n = slices[0].len();
     let mut out: Vec<U> = Vec::new();
-    out.try_reserve_exact(n).ok()?;
+    if out.try_reserve_exact(n).is_err() {
+        return Ok(None); // the general path sizes its request and says why it cannot
+    }
     let mut start = 0;
     while start < n {
         let end = (start + CHUNK_ELEMENTS).min(n);
         let ok = if n > DETACH_ABOVE { py.detach(|| run(start..end, &mut out)) } else { run(start..end, &mut out) };
-        if !ok || py.check_signals().is_err() {
-            return None; // the general path names the bad value, or answers the Ctrl-C
+        py.check_signals()?;
+        if !ok {
+            return Ok(None); // the general path names the bad value
         }
         start = end;
     }
-    Some(out)
+    Ok(Some(out))
 }
 
 /// A float for all-scalar calls, else the array. Results must be finite: valid but extreme
