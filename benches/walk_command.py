@@ -74,7 +74,8 @@ def _outputs(out: Path) -> dict[str, Any]:
 
 
 def _version(python: str) -> str:
-    code = "import harpy_rs, os; print(harpy_rs.__version__, 'at', os.path.dirname(harpy_rs.__file__))"
+    # the version only: where an install lives is this machine's business, not the report's
+    code = "import harpy_rs; print(harpy_rs.__version__)"
     return subprocess.run([python, "-c", code], check=True, capture_output=True, text=True).stdout.strip()
 
 
@@ -102,7 +103,7 @@ def main() -> None:
     labels = {"this": args.label, "against": args.against_label}
     med = {k: statistics.median(x["wall"] for x in v) for k, v in runs.items()}
     lines = [
-        f"`python benches/walk_command.py{' --against ' + args.against if args.against else ''}`, "
+        f"`python benches/walk_command.py{' --against OTHER/bin/python' if args.against else ''}`, "
         f"{datetime.date.today()}: {cpu_model()}, {os.cpu_count()} logical CPUs. "
         "`harpy-rs walk --no-progress` (20 s walk, walk.npz, summary.json, 9 PNG figures, the MP4) "
         "in a fresh interpreter per run, interleaved rounds after one warm-up each.",
