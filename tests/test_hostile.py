@@ -170,11 +170,12 @@ def test_negative_zero_heights_are_refused_on_every_path() -> None:
     z[3] = -0.0
     raises(hr.InvalidInputError, lambda: hr.capture_point(0.0, 0.0, z, 9.81), "z0[3]", "> 0")
     raises(hr.InvalidInputError, lambda: hr.capture_point(0.0, 0.0, z[::-1], 9.81), "z0[1]", "> 0")
-    # A non-negative time admits −0.0 on every path (as t >= 0.0 does).
-    t = np.full(4, 0.2)
-    t[1] = -0.0
-    for view in (t, t[::-1]):
-        assert same(hr.lip_state(0.1, 0.0, view, 0.5, 9.81), hr.lip_state(0.1, 0.0, np.abs(view), 0.5, 9.81))
+    # A non-negative thrust admits −0.0 on every path (as u >= 0.0 does), with +0.0's answer.
+    u = np.full(4, 3.0)
+    u[1] = -0.0
+    for view in (u, u[::-1]):
+        assert same(hr.effective_gravity(view, 4.9, 0.1), hr.effective_gravity(np.abs(view), 4.9, 0.1))
+    raises(hr.InvalidInputError, lambda: hr.effective_gravity(-u, 4.9), "thrust[0]", ">= 0")
 
 
 @pytest.mark.parametrize("bad, shown", [(np.nan, "NaN"), (np.inf, "inf"), (-np.inf, "-inf")])
@@ -776,3 +777,20 @@ def test_a_simulator_used_from_two_threads_says_it_is_in_use() -> None:
         assert "in use by another thread" in str(e) and "one thread at a time" in str(e)
     # The simulator is intact after the refusals: one thread at a time works.
     assert np.isfinite(sim.step(n=10)).all() and sim.status == "ok"
+
+
+def test_paths_that_cannot_be_files_are_refused_naming_them(tmp_path: Path) -> None:
+    from harpy_rs import cli
+
+    result = hr.simulate_walk(duration=0.05)
+    raises(hr.InvalidInputError, lambda: result.save(""), "path", "empty")
+    (tmp_path / "afile").write_text("x")
+    raises(hr.InvalidInputError, lambda: result.save(tmp_path / "afile" / "x.npz"), "afile", "under a file")
+    raises(hr.InvalidInputError, lambda: hr.read_sweep(tmp_path), str(tmp_path), "directory")
+    raises(hr.InvalidInputError, lambda: hr.WalkResult.load(tmp_path), str(tmp_path))
+    raises(hr.InvalidInputError, lambda: hr.Params.from_toml(tmp_path), str(tmp_path))
+    # The command line refuses an output "directory" that is a file before it walks.
+    args = ["walk", "--duration", "0.1", "--no-figures", "--no-progress"]
+    assert cli.main([*args, "--out", str(tmp_path / "afile")]) == 2
+    assert cli.main([*args, "--out", str(tmp_path / "afile" / "sub")]) == 2
+    assert (tmp_path / "afile").read_text() == "x"

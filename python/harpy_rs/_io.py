@@ -67,9 +67,9 @@ def _kind(mode: int) -> str:
 def atomic_path(path: str | os.PathLike[str]) -> Path:
     """The file a write of `path` replaces: the path itself, or the target of a symlink; refused
     (InvalidInputError naming `path`) when that exists and is not a regular file."""
-    target = Path(os.path.realpath(os.fspath(path))) if os.path.islink(path) else Path(os.fspath(path))
-    if not os.fspath(target):
+    if os.fspath(path) == "":  # Path("") would be the current directory
         raise _core.InvalidInputError("path: expected a file name, got an empty path")
+    target = Path(os.path.realpath(os.fspath(path))) if os.path.islink(path) else Path(os.fspath(path))
     try:
         st = os.stat(target)
     except FileNotFoundError:

@@ -104,6 +104,10 @@ def _fmt(v: Any) -> str:
 def cmd_walk(args: argparse.Namespace) -> int:
     from .walk import simulate_walk
 
+    out = Path(args.out)
+    if out.exists() and not out.is_dir() or any(p.exists() and not p.is_dir() for p in out.parents):
+        # refused before the walk runs, not after
+        raise _core.InvalidInputError(f"--out {out}: expected a directory (or a new one), got a file")
     params = _load_params(args)
     config = _load_config(args.config)
     preset = args.params if args.params in _PRESETS else (None if args.params else args.preset)
@@ -137,7 +141,6 @@ def cmd_walk(args: argparse.Namespace) -> int:
         **settings,
     )
     wall = time.perf_counter() - t0
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     result.save(out / "walk.npz")
     summary = result.summary()

@@ -801,6 +801,8 @@ def read_sweep(path: str | os.PathLike[str]) -> SweepResult:
     InvalidInputError naming the file and what is wrong."""
     pa, pq = _pa()
     source = os.fspath(path)
+    if os.path.isdir(source):  # pyarrow would read a directory as a dataset of its files
+        raise _core.InvalidInputError(f"{source}: expected a sweep file (Parquet), got a directory")
     try:
         table = pq.read_table(path)
     except OSError as e:  # a missing or unreadable file (pyarrow's own errors are OSErrors too)
