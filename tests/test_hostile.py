@@ -341,6 +341,53 @@ def test_property_quaternion_converters_round_trip_in_any_layout(n: int, how: st
     assert np.allclose(r, np.eye(3) + 2 * w[:, None, None] * k + 2 * k @ k, atol=1e-12)
 
 
+@st.composite
+def states_in_any_layout(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A stack of valid states (a C copy), the same stack in a drawn layout, and the unit
+    quaternions (w >= 0) of their rotations."""
+    n = draw(st.integers(1, 5))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q *= np.where(q[:, :1] < 0, -1.0, 1.0)
+    w, v = q[:, 0], q[:, 1:]
+    k = np.zeros((n, 3, 3))
+    k[:, 0, 1], k[:, 0, 2], k[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    k -= np.transpose(k, (0, 2, 1))
+    r = np.eye(3) + 2 * w[:, None, None] * k + 2 * k @ k  # numpy's rotation of q
+    xs = np.concatenate([r.reshape(n, 9), rng.uniform(-1, 1, (n, 21))], axis=1)
+    how = draw(st.sampled_from(["c", "fortran", "reversed", "strided", "big-endian"]))
+    names = {"strided": "every other element", "reversed": "negative strides"}
+    variant = {"c": xs, **layouts(xs)}[names.get(how, how)]
+    return xs, variant, q
+
+
+@given(states_in_any_layout())
+def test_property_state_converters_give_numpys_answer_in_any_layout(
+    drawn: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> None:
+    xs, variant, quat = drawn
+    s = {name: xs[:, hr.state.slice_of(name)] for name in hr.state.LAYOUT}
+    # the tools' joint order: per leg (left first) pelvis, hip, knee
+    joints = np.stack([s[j][:, leg] for leg in (0, 1) for j in ("gamma_h", "phi_h", "phi_k")], axis=1)
+    rates = [s["gamma_h_dot"], s["phi_h_dot"], s["phi_k_dot"]]
+    joint_rates = np.stack(
+        [rates[0][:, 0], rates[1][:, 0], rates[2][:, 0], rates[0][:, 1], rates[1][:, 1], rates[2][:, 1]], 1
+    )
+    qpos, qvel = export.to_mujoco(variant)
+    assert same((qpos, qvel), export.to_mujoco(xs))
+    assert np.allclose(qpos, np.concatenate([s["p_B"], quat, joints], 1), rtol=0, atol=1e-12)
+    assert np.allclose(qvel, np.concatenate([s["v_B"], s["omega_B"], joint_rates], 1), rtol=0, atol=1e-12)
+    q, v = export.to_pinocchio(variant)
+    r = xs[:, :9].reshape(-1, 3, 3)
+    body_velocity = np.einsum("nji,nj->ni", r, s["v_B"])  # R_B^T v_B
+    assert np.allclose(q, np.concatenate([s["p_B"], quat[:, 1:], quat[:, :1], joints], 1), rtol=0, atol=1e-12)
+    assert np.allclose(v, np.concatenate([body_velocity, s["omega_B"], joint_rates], 1), rtol=0, atol=1e-12)
+    # and back, in the tool's arrays' own odd layouts
+    assert np.allclose(export.from_mujoco(np.asfortranarray(qpos), qvel[::-1][::-1]), xs, rtol=0, atol=1e-12)
+    assert np.allclose(export.from_pinocchio(q, np.asfortranarray(v)), xs, rtol=0, atol=1e-12)
+
+
 # =============================================================================================
 # 2. A dead interpreter: every request sized before it is made
 # =============================================================================================
