@@ -277,6 +277,7 @@ class Terrain:
         """Ground height at (x, y), m."""
     def __eq__(self, other: object, /) -> bool: ...
     __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, ...]: ...
 
 @final
 class Push:
@@ -302,6 +303,9 @@ class Push:
     @property
     def impulse(self) -> _F64:
         """force × duration, (3,), N·s."""
+    def __eq__(self, other: object, /) -> bool: ...
+    __hash__: ClassVar[None]  # type: ignore[assignment]
+    def __reduce__(self) -> tuple[Any, ...]: ...
 
 # ---- the model ------------------------------------------------------------------------------
 

@@ -105,7 +105,7 @@ def cmd_walk(args: argparse.Namespace) -> int:
     from .walk import simulate_walk
 
     out = Path(args.out)
-    if out.exists() and not out.is_dir() or any(p.exists() and not p.is_dir() for p in out.parents):
+    if (out.exists() and not out.is_dir()) or any(p.exists() and not p.is_dir() for p in out.parents):
         # refused before the walk runs, not after
         raise _core.InvalidInputError(f"--out {out}: expected a directory (or a new one), got a file")
     params = _load_params(args)

@@ -34,6 +34,11 @@ _ARRAYS: tuple[str, ...] = tuple(f.name for f in CHANNEL_FIELDS + EVENT_FIELDS)
 _RESULT_FORMAT = "harpy_rs.walk/2"
 
 
+def _result_from(cls: type[WalkResult], arrays: dict[str, Any], meta: dict[str, Any]) -> WalkResult:
+    """A result from its arrays and metadata (what unpickling calls)."""
+    return cls(arrays, meta=meta, source="pickle")
+
+
 def reduced_state(model: _core.HarpyModel, x: ArrayLike) -> NDArray[np.float64]:
     """Poincaré coordinates (N, 21) of states (N, 30); names in REDUCED_STATE_NAMES."""
     return np.atleast_2d(model.reduced_state(np.atleast_2d(np.asarray(x, dtype=float))))
@@ -155,12 +160,9 @@ class WalkResult(_core.WalkRecord):
 
     # ---- files --------------------------------------------------------------------------
 
-    def save(self, path: str | os.PathLike[str], *, compress: bool = False) -> None:
-        """Writes an .npz (no pickles) atomically: every array of the tables, and as JSON the
-        status, summary, config, params, run settings, version, units and the state layout.
-        Uncompressed unless ``compress``: zlib shrinks a walk's float channels by only ≈ 25 %
-        and takes ≈ 20 times as long as writing them (docs/benchmarks.md); ``load`` reads both."""
-        meta = {
+    def _meta(self) -> dict[str, Any]:
+        """What a file keeps beside the arrays (the JSON of `save`)."""
+        return {
             "format": _RESULT_FORMAT,
             "status": self.status,
             "message": self.message,
@@ -174,7 +176,35 @@ class WalkResult(_core.WalkRecord):
             "units": {f.name: f.unit for f in CHANNEL_FIELDS + EVENT_FIELDS},
             "state_layout": dict(_core.STATE_LAYOUT),
         }
-        arrays = {k: getattr(self, k) for k in _ARRAYS}
+
+    def _arrays(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in _ARRAYS}
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # pickled as a file would keep it: the arrays and the metadata
+        return (_result_from, (type(self), self._arrays(), self._meta()))
+
+    def __eq__(self, other: object) -> bool:
+        """The same record: every array bit for bit (NaN equal to NaN) and the same metadata."""
+        if not isinstance(other, WalkResult):
+            return NotImplemented
+        mine, theirs = self._arrays(), other._arrays()
+        same_arrays = all(
+            a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+            for a, b in ((mine[k], theirs[k]) for k in _ARRAYS)
+        )
+        # compared as JSON, where NaN equals NaN
+        return same_arrays and json.dumps(self._meta(), sort_keys=True) == json.dumps(other._meta(), sort_keys=True)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def save(self, path: str | os.PathLike[str], *, compress: bool = False) -> None:
+        """Writes an .npz (no pickles) atomically: every array of the tables, and as JSON the
+        status, summary, config, params, run settings, version, units and the state layout.
+        Uncompressed unless ``compress``: zlib shrinks a walk's float channels by only ≈ 25 %
+        and takes ≈ 20 times as long as writing them (docs/benchmarks.md); ``load`` reads both."""
+        meta = self._meta()
+        arrays = self._arrays()
         if not isinstance(compress, bool):
             raise _core.InvalidInputError(f"compress: expected True or False, got {compress!r}")
         write = np.savez_compressed if compress else np.savez

@@ -10,8 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 /// A force over a time window at a point of the body (inertial force, N).
-#[pyclass(name = "Push", module = "harpy_rs", frozen)]
-#[derive(Clone)]
+#[pyclass(name = "Push", module = "harpy_rs", frozen, eq)]
+#[derive(Clone, PartialEq)]
 pub struct PyPush {
     pub inner: Push,
 }
@@ -59,9 +59,26 @@ impl PyPush {
         array(py, (self.inner.force * self.inner.duration).as_slice().to_vec(), &[3])
     }
 
+    /// Pickled as `functools.partial(Push, t0=..., duration=...)` applied to (force, point): the
+    /// constructor's own call (t0 and duration are keyword-only).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, pyo3::types::PyTuple>)> {
+        let py = slf.py();
+        let p = slf.get().inner;
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("t0", p.t0)?;
+        kwargs.set_item("duration", p.duration)?;
+        let make = py.import("functools")?.getattr("partial")?.call((slf.get_type(),), Some(&kwargs))?;
+        let (force, point) = (p.force.as_slice().to_vec(), p.point.as_slice().to_vec());
+        Ok((make, (force, point).into_pyobject(py)?))
+    }
+
     fn __repr__(&self) -> String {
-        let f = self.inner.force;
-        format!("Push(force=[{}, {}, {}], t0={}, duration={})", f.x, f.y, f.z, self.inner.t0, self.inner.duration)
+        let (f, p) = (self.inner.force, self.inner.point);
+        let point = if p == Vector3::zeros() { String::new() } else { format!(", point=[{}, {}, {}]", p.x, p.y, p.z) };
+        format!(
+            "Push(force=[{}, {}, {}]{point}, t0={}, duration={})",
+            f.x, f.y, f.z, self.inner.t0, self.inner.duration
+        )
     }
 }
 

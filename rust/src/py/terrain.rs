@@ -37,6 +37,18 @@ impl PyTerrain {
         Ok(self.inner.height(x, y))
     }
 
+    /// Pickled as the constructor call that makes it (`Terrain.slope(...)`).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, pyo3::types::PyTuple>)> {
+        let py = slf.py();
+        let ty = slf.get_type();
+        match slf.get().inner {
+            Terrain::Flat { height } => Ok((ty.getattr("flat")?, (height,).into_pyobject(py)?)),
+            Terrain::Slope { height, slope_x, slope_y } => {
+                Ok((ty.getattr("slope")?, (slope_x, slope_y, height).into_pyobject(py)?))
+            }
+        }
+    }
+
     fn __repr__(&self) -> String {
         match self.inner {
             Terrain::Flat { height } => format!("Terrain.flat(height={height})"),
