@@ -717,6 +717,7 @@ def test_bad_parameter_files_are_named(tmp_path: Path) -> None:
 
 WRITERS: dict[str, Callable[[Path], Any]] = {
     "WalkResult.save": lambda p: hr.simulate_walk(duration=0.05).save(p),
+    "WalkResult.to_parquet": lambda p: hr.simulate_walk(duration=0.05).to_parquet(p),
     "write_urdf": lambda p: export.write_urdf(P, p),
     "write_mjcf": lambda p: export.write_mjcf(P, p),
     "sweep": lambda p: hr.sweep({"speed": [0.2]}, path=p, duration=0.05, restart=True),

@@ -94,3 +94,68 @@ def test_a_dask_cluster_maps_simulate_walk_over_terrain_and_push_arguments() -> 
 
 def push_dict(p: hr.Push) -> dict[str, Any]:
     return {"force": p.force.tolist(), "point": p.point.tolist(), "t0": p.t0, "duration": p.duration}
+
+
+# ---- data out: Arrow, Parquet, pandas ----------------------------------------------------------
+
+
+def _column_values(table: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    column = table.column(name).combine_chunks()
+    for _ in shape:
+        column = column.flatten()
+    return np.asarray(column.to_numpy(zero_copy_only=False)).reshape((table.num_rows, *shape))
+
+
+def test_to_arrow_has_every_channel_bit_for_bit_with_its_unit_and_the_runs_metadata() -> None:
+    import json
+
+    r = hr.simulate_walk(duration=1.0, record_every=3)
+    table = r.to_arrow()
+    assert table.num_rows == len(r.t)
+    assert table.column_names == list(r.channel_names)
+    for f in hr._schema.CHANNEL_FIELDS:
+        ours = np.asarray(getattr(r, f.name))
+        theirs = _column_values(table, f.name, f.shape)
+        assert theirs.dtype == ours.dtype and theirs.tobytes() == ours.tobytes(), f.name
+        meta = table.schema.field(f.name).metadata
+        assert meta[b"unit"].decode() == f.unit and meta[b"doc"].decode() == f.doc
+    meta = json.loads(table.schema.metadata[b"harpy_rs"])
+    assert meta["config"] == r.config and meta["status"] == "ok" and meta["version"] == hr.__version__
+    empty = hr.simulate_walk(duration=0.0).to_arrow()
+    assert empty.num_rows == 0 and empty.schema.equals(table.schema)  # the same columns and types
+
+
+def test_to_parquet_reads_back_as_the_same_table(tmp_path: Any) -> None:
+    import pyarrow.parquet as pq
+
+    r = hr.simulate_walk(duration=0.5)
+    r.to_parquet(tmp_path / "sub" / "walk.parquet")
+    back = pq.read_table(tmp_path / "sub" / "walk.parquet")
+    assert back.equals(r.to_arrow()) and back.schema.metadata == r.to_arrow().schema.metadata
+    assert sorted(p.name for p in (tmp_path / "sub").iterdir()) == ["walk.parquet"]
+
+
+def test_to_pandas_gives_the_channels_and_the_metadata(tmp_path: Any) -> None:
+    pd = pytest.importorskip("pandas")
+    r = hr.simulate_walk(duration=0.5)
+    frame = r.to_pandas()
+    assert isinstance(frame, pd.DataFrame) and list(frame.columns) == list(r.channel_names)
+    assert np.array_equal(frame["t"].to_numpy(), r.t)
+    assert np.array_equal(np.stack(frame["x"].to_numpy()), r.x)
+    assert frame.attrs["harpy_rs"]["params"] == r.params
+    path = tmp_path / "s.parquet"
+    res = hr.sweep({"speed": [0.2, 0.3]}, path=path, duration=0.2)
+    sweep_frame = res.to_pandas()
+    assert list(sweep_frame["speed"]) == [0.2, 0.3] and sweep_frame.attrs["harpy_rs"] == res.metadata
+
+
+def test_without_pandas_the_conversions_name_the_extra(monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> None:
+    import sys
+
+    r = hr.simulate_walk(duration=0.1)
+    res = hr.sweep({"speed": [0.2]}, path=tmp_path / "s.parquet", duration=0.1)
+    monkeypatch.setitem(sys.modules, "pandas", None)  # `import pandas` now raises ImportError
+    for call, name in [(r.to_pandas, "WalkResult.to_pandas"), (res.to_pandas, "SweepResult.to_pandas")]:
+        with pytest.raises(ImportError) as info:
+            call()
+        assert name in str(info.value) and 'pip install "harpy-rs[pandas]"' in str(info.value)

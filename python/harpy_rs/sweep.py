@@ -772,7 +772,12 @@ class SweepResult:
         return self.table.column(name).to_pylist()  # type: ignore[no-any-return]
 
     def to_pandas(self) -> Any:
-        return self.table.to_pandas()
+        """The table as a ``pandas.DataFrame``, the metadata in ``DataFrame.attrs["harpy_rs"]``.
+        Needs pandas (``pip install "harpy-rs[pandas]"``)."""
+        _walk._require_pandas("SweepResult.to_pandas")
+        frame = self.table.to_pandas()
+        frame.attrs["harpy_rs"] = self.metadata
+        return frame
 
     def walk_kwargs(self, run_id: int) -> dict[str, Any]:
         """Arguments of `simulate_walk` that reproduce row `run_id` (same summary, bit for bit,

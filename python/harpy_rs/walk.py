@@ -34,6 +34,14 @@ _ARRAYS: tuple[str, ...] = tuple(f.name for f in CHANNEL_FIELDS + EVENT_FIELDS)
 _RESULT_FORMAT = "harpy_rs.walk/2"
 
 
+def _require_pandas(what: str) -> None:
+    """Raises an ImportError naming the extra when pandas is not installed."""
+    try:
+        import pandas  # noqa: F401
+    except ImportError:
+        raise ImportError(f'{what} needs pandas, an optional dependency: pip install "harpy-rs[pandas]"') from None
+
+
 def _result_from(cls: type[WalkResult], arrays: dict[str, Any], meta: dict[str, Any]) -> WalkResult:
     """A result from its arrays and metadata (what unpickling calls)."""
     return cls(arrays, meta=meta, source="pickle")
@@ -197,6 +205,47 @@ class WalkResult(_core.WalkRecord):
         return same_arrays and json.dumps(self._meta(), sort_keys=True) == json.dumps(other._meta(), sort_keys=True)
 
     __hash__ = None  # type: ignore[assignment]
+
+    # ---- tables --------------------------------------------------------------------------
+
+    def to_arrow(self) -> Any:
+        """The per-tick channels as a ``pyarrow.Table``, one row per recorded tick, a column per
+        channel (rows of shape (k,) as fixed-size lists, (a, b) as lists of lists), each field's
+        unit and doc in its metadata and the run's (status, summary, config, params, settings,
+        version, units, state layout) as JSON under the table's ``harpy_rs`` key. The per-event
+        arrays (touchdowns, strides, steps) are not per tick: they stay in ``save``'s file."""
+        import pyarrow as pa
+
+        columns, fields = [], []
+        for f in CHANNEL_FIELDS:
+            values = np.asarray(getattr(self, f.name))
+            column = (
+                pa.array(values.reshape(-1)) if values.size else pa.array([], type=pa.from_numpy_dtype(values.dtype))
+            )
+            for k in reversed(f.shape):  # innermost axis first
+                column = pa.FixedSizeListArray.from_arrays(column, k)
+            columns.append(column)
+            fields.append(pa.field(f.name, column.type, nullable=False, metadata={"unit": f.unit, "doc": f.doc}))
+        schema = pa.schema(fields, metadata={"harpy_rs": json.dumps(self._meta())})
+        return pa.Table.from_arrays(columns, schema=schema)
+
+    def to_pandas(self) -> Any:
+        """The per-tick channels as a ``pandas.DataFrame`` (from ``to_arrow``; rows of shape (k,)
+        as arrays in their cells), the run's metadata in ``DataFrame.attrs["harpy_rs"]``. Needs
+        pandas (``pip install "harpy-rs[pandas]"``)."""
+        _require_pandas("WalkResult.to_pandas")
+        frame = self.to_arrow().to_pandas()
+        frame.attrs["harpy_rs"] = self._meta()
+        return frame
+
+    def to_parquet(self, path: str | os.PathLike[str]) -> None:
+        """Writes ``to_arrow()``'s table to a Parquet file, atomically, as every writer here does
+        (docs/reliability.md: special files refused, symlinks written through, parents made)."""
+        import pyarrow.parquet as pq
+
+        table = self.to_arrow()
+        with atomic_open(path, "wb") as f:
+            pq.write_table(table, f)
 
     def save(self, path: str | os.PathLike[str], *, compress: bool = False) -> None:
         """Writes an .npz (no pickles) atomically: every array of the tables, and as JSON the
