@@ -159,3 +159,18 @@ def test_without_pandas_the_conversions_name_the_extra(monkeypatch: pytest.Monke
         with pytest.raises(ImportError) as info:
             call()
         assert name in str(info.value) and 'pip install "harpy-rs[pandas]"' in str(info.value)
+
+
+def test_one_version_everywhere() -> None:
+    # Cargo.toml is the source; the package, the citation and the wheel's metadata read it.
+    import importlib.metadata
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    cargo = re.search(r'^version = "([^"]+)"', (root / "Cargo.toml").read_text(), re.MULTILINE)
+    citation = re.search(r"^version: (\S+)", (root / "CITATION.cff").read_text(), re.MULTILINE)
+    assert cargo and citation
+    assert hr.__version__ == cargo.group(1) == citation.group(1)
+    assert importlib.metadata.version("harpy-rs") == hr.__version__
+    assert 'version = "' not in (root / "pyproject.toml").read_text().split("[project]")[1].split("[")[0]
