@@ -134,3 +134,36 @@ def test_walk_on_the_lab_preset_walks_with_its_height_and_set_overrides_it(tmp_p
     assert cli.main(args + ["--out", str(tmp_path / "b"), "--set", "z0=0.63"]) == 0
     assert "note: preset" not in capsys.readouterr().out
     assert hr.WalkResult.load(tmp_path / "b" / "walk.npz").config["z0"] == 0.63
+
+
+def test_config_lists_every_setting_as_toml_that_walk_reads_back(tmp_path, capsys) -> None:
+    import tomllib
+
+    assert cli.main(["config"]) == 0
+    text = capsys.readouterr().out
+    listed = tomllib.loads(text)
+    assert listed == hr.ControllerConfig().to_dict()  # every field, at its default
+    for f in hr._schema.CONTROLLER_FIELDS:
+        line = next(ln for ln in text.splitlines() if ln.startswith(f"{f.name} = "))
+        assert f.range in line and f.summary in line and (f.unit or "no unit") in line
+    (tmp_path / "c.toml").write_text(text.replace("\nstep_time = 0.35", "\nstep_time = 0.3"))
+    assert cli.main(["config", "--config", str(tmp_path / "c.toml")]) == 0
+    assert "step_time = 0.3  #" in capsys.readouterr().out
+    out = tmp_path / "o"
+    args = ["walk", "--config", str(tmp_path / "c.toml"), "--duration", "1", "--no-figures", "--no-progress"]
+    assert cli.main([*args, "--out", str(out)]) == 0
+    assert hr.WalkResult.load(out / "walk.npz").config["step_time"] == 0.3
+
+
+def test_a_closed_pipe_ends_with_one_line_and_a_nonzero_status() -> None:
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "harpy_rs.cli", "config"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # the reader gone before the first line is written (as `| head -0`)
+    err = proc.stderr.read()
+    assert proc.wait(timeout=60) == 141
+    assert err.strip().splitlines() == ["harpy-rs: output closed by the reader (broken pipe)"]

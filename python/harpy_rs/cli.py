@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -194,6 +195,18 @@ def cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_config(args: argparse.Namespace) -> int:
+    """Every controller setting with its default, unit, range and meaning, as TOML: the output
+    is a file `walk --config` reads (edit the values, keep the comments)."""
+    config = _load_config(args.config) if args.config else {}
+    print("# harpy-rs controller settings: name = value  # unit; valid range; meaning")
+    for f in _controller_fields():
+        value = config.get(f.name, f.default)
+        unit = f.unit or "no unit"
+        print(f"{f.name} = {json.dumps(value)}  # {unit}; {f.range}; {f.summary}")
+    return 0
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     p = _load_params(args)
     if not (args.urdf or args.mjcf):
@@ -308,6 +321,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_params(p)
     p.set_defaults(func=cmd_params)
 
+    c = sub.add_parser("config", help="print every controller setting: default, unit, range, meaning (as TOML)")
+    c.add_argument("--config", help="TOML file of controller settings whose values to print instead of the defaults")
+    c.set_defaults(func=cmd_config)
+
     e = sub.add_parser("export", help="export the model as URDF / MJCF")
     add_params(e)
     e.add_argument("--urdf")
@@ -319,13 +336,21 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return int(args.func(args))
+        status = int(args.func(args))
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return status
     except _core.HarpyError as e:
         print(f"harpy-rs: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("harpy-rs: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (`harpy-rs config | head`): stdout is closed to silence the
+        # interpreter's own flush at exit, and the status says the output was cut short
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        print("harpy-rs: output closed by the reader (broken pipe)", file=sys.stderr)
+        return 141
 
 
 if __name__ == "__main__":
