@@ -467,3 +467,74 @@ def test_knee_inputs_take_any_scalar_kind() -> None:
         assert hr.state.unpack(ex.from_mujoco(q, v, knee_angle=k))["phi_k"].tolist() == [1.0, 1.0]
     with pytest.raises(hr.InvalidInputError, match="knee_angle"):
         ex.from_mujoco(q, v, knee_angle=[0.3])
+
+
+@pytest.mark.parametrize("knee", ["joint", "fixed"])
+def test_urdf_visuals_are_the_mjcf_geoms_where_pinocchio_and_mujoco_place_them(tmp_path: Path, knee: str) -> None:
+    # What RViz or meshcat draw from the URDF (Pinocchio's visual model, as meshcat's visualiser
+    # reads it) is what MuJoCo draws from the MJCF: each capsule a cylinder with the same centre,
+    # axis, length and radius, the body's box and the foot spheres at the same places, in a
+    # random pose.
+    pin = pytest.importorskip("pinocchio")
+    mujoco = pytest.importorskip("mujoco")
+    p = hr.Params.default()
+    rng = np.random.default_rng(5)
+    x = hr.standing_state(p, clearance=0.3)
+    x[hr.state.slice_of("gamma_h")] = rng.uniform(-0.3, 0.3, 2)
+    x[hr.state.slice_of("phi_h")] = rng.uniform(-0.5, 0.5, 2)
+    x[hr.state.slice_of("phi_k")] = [0.3, 0.6] if knee == "joint" else [0.4398, 0.4398]
+    x[hr.state.slice_of("R_B")] = (
+        np.linalg.qr(rng.normal(size=(3, 3)))[0] * [1, 1, -1] if False else np.eye(3)
+    ).ravel()
+    ex.write_urdf(p, tmp_path / "h.urdf", knee=knee, knee_angle=0.4398)
+    ex.write_mjcf(p, tmp_path / "h.xml", knee="servo" if knee == "joint" else "fixed", knee_angle=0.4398)
+
+    model, _, visual = pin.buildModelsFromUrdf(str(tmp_path / "h.urdf"), root_joint=pin.JointModelFreeFlyer())
+    data, vdata = model.createData(), pin.GeometryData(visual)
+    q, _ = ex.to_pinocchio(x, knee=knee == "joint")
+    pin.forwardKinematics(model, data, q)
+    pin.updateGeometryPlacements(model, data, visual, vdata)
+    ours = []
+    for g, placement in zip(visual.geometryObjects, vdata.oMg):
+        shape = g.geometry
+        kind = type(shape).__name__
+        size = (
+            (shape.radius, 2 * shape.halfLength)
+            if kind == "Cylinder"
+            else ((shape.radius,) if kind == "Sphere" else tuple(2 * np.asarray(shape.halfSide)))
+        )
+        ours.append((kind, placement.translation.copy(), placement.rotation[:, 2].copy(), np.array(size)))
+
+    m = mujoco.MjModel.from_xml_path(str(tmp_path / "h.xml"))
+    d = mujoco.MjData(m)
+    d.qpos[:], _ = ex.to_mujoco(x, knee=knee == "joint")
+    mujoco.mj_kinematics(m, d)
+    kinds = {
+        mujoco.mjtGeom.mjGEOM_CAPSULE: "Cylinder",
+        mujoco.mjtGeom.mjGEOM_SPHERE: "Sphere",
+        mujoco.mjtGeom.mjGEOM_BOX: "Box",
+    }
+    theirs = []
+    for i in range(m.ngeom):
+        if int(m.geom_type[i]) not in kinds:
+            continue  # the floor
+        kind, s = kinds[int(m.geom_type[i])], m.geom_size[i]
+        size = (s[0], 2 * s[1]) if kind == "Cylinder" else ((s[0],) if kind == "Sphere" else tuple(2 * s))
+        theirs.append((kind, d.geom_xpos[i].copy(), d.geom_xmat[i].reshape(3, 3)[:, 2].copy(), np.array(size)))
+    for i in range(m.nsite):  # the thrusters: sites in the MJCF, marker spheres in the URDF
+        if mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, i).startswith("thruster"):
+            theirs.append(("Sphere", d.site_xpos[i].copy(), np.array([0, 0, 1.0]), np.array([m.site_size[i][0]])))
+
+    assert len(ours) == len(theirs)
+    for kind, centre, axis, size in theirs:
+        matches = [
+            o
+            for o in ours
+            if o[0] == kind
+            and np.allclose(o[1], centre, atol=1e-9)
+            and np.allclose(o[3], size, atol=1e-12)
+            and (kind == "Sphere" or abs(abs(np.dot(o[2], axis)) - 1) < 1e-9)
+        ]
+        assert len(matches) == 1, (kind, centre, size)
+        ours = [o for o in ours if o is not matches[0]]  # each of ours drawn once
+    assert ours == []

@@ -183,6 +183,30 @@ def _urdf_inertial(mass: float, com: NDArray[np.float64], inertia: NDArray[np.fl
     )
 
 
+#: Visual geometry, shared by the URDF and the MJCF: the body's box (half-sizes, m), the radii of
+#: the pelvis and thigh links and of the shank (m), the thrusters' marker (m). Drawing only:
+#: nothing here enters the dynamics.
+_BODY_HALF_SIZE = (0.06, 0.12, 0.08)
+_LINK_RADIUS = 0.012
+_SHANK_RADIUS = 0.008
+_THRUSTER_RADIUS = 0.02
+
+
+def _urdf_segment(a: NDArray[np.float64], b: NDArray[np.float64], radius: float, pad: str) -> str:
+    """A URDF <visual> cylinder from point a to point b of its link's frame (URDF cylinders lie
+    along their own z axis, centred: placed at the midpoint, z turned onto b − a by rpy)."""
+    d = np.asarray(b, dtype=float) - np.asarray(a, dtype=float)
+    length = float(np.linalg.norm(d))
+    u = d / length
+    # R = Ry(pitch) Rx(roll) takes z to (cos r sin p, −sin r, cos r cos p) = u
+    roll, pitch = -math.asin(max(-1.0, min(1.0, u[1]))), math.atan2(u[0], u[2])
+    mid = 0.5 * (np.asarray(a, dtype=float) + np.asarray(b, dtype=float))
+    return (
+        f'{pad}<visual><origin xyz="{_vec(mid)}" rpy="{_num(roll)} {_num(pitch)} 0"/>'
+        f'<geometry><cylinder radius="{_num(radius)}" length="{_num(length)}"/></geometry></visual>\n'
+    )
+
+
 def urdf_string(
     params: Any,
     *,
@@ -207,14 +231,19 @@ def urdf_string(
         f"<robot name={quoteattr(name)}>\n",
         '  <link name="body">\n',
         _urdf_inertial(p["m_b"], np.zeros(3), 0.5 * (p["i_b"] + p["i_b"].T), "    "),
+        f'    <visual><geometry><box size="{_vec(2 * np.array(_BODY_HALF_SIZE))}"/></geometry></visual>\n',
         "  </link>\n",
     ]
 
-    def fixed_point(link: str, parent: str, xyz: NDArray[np.float64], sphere: bool = False) -> None:
+    def fixed_point(
+        link: str, parent: str, xyz: NDArray[np.float64], sphere: bool = False, marker: float = 0.0
+    ) -> None:
         out.append(f'  <link name="{link}">\n')
         if sphere:
             geom = f'<geometry><sphere radius="{_num(r_foot)}"/></geometry>'
             out.append(f"    <visual>{geom}</visual>\n    <collision>{geom}</collision>\n")
+        elif marker:
+            out.append(f'    <visual><geometry><sphere radius="{_num(marker)}"/></geometry></visual>\n')
         out.append("  </link>\n")
         out.append(
             f'  <joint name="{link}_fixed" type="fixed">\n'
@@ -233,23 +262,29 @@ def urdf_string(
     for k, (s, sign) in enumerate(_SIDES):
         l1, l2, l3, lt = (_mirror(p[n], sign) for n in ("l1", "l2", "l3", "lt"))
         i_h, i_k = _mirror_inertia(p["i_h"], sign), _mirror_inertia(p["i_k"], sign)
+        zero = np.zeros(3)
         out.append(f'  <link name="pelvis_{s}_link">\n')
         out.append(_urdf_inertial(p["m_h"], l2, i_h, "    "))
+        out.append(_urdf_segment(zero, l2, _LINK_RADIUS, "    "))
         out.append("  </link>\n")
         revolute(f"pelvis_{s}", "body", f"pelvis_{s}_link", l1, "1 0 0")
         out.append(f'  <link name="thigh_{s}_link">\n')
         out.append(_urdf_inertial(p["m_k"], l3, i_k, "    "))
+        out.append(_urdf_segment(zero, l3, _LINK_RADIUS, "    "))
+        if knee != "joint":  # the shank drawn in the thigh, to the foot at the fixed angle
+            out.append(_urdf_segment(l3, l3 + _l4(p, kq[k]), _SHANK_RADIUS, "    "))
         out.append("  </link>\n")
         revolute(f"hip_{s}", f"pelvis_{s}_link", f"thigh_{s}_link", l2, "0 1 0")
         fixed_point(f"knee_mass_{s}", f"thigh_{s}_link", l3)
         if knee == "joint":
             # Massless crank: no <inertial> element (zero mass and inertia).
-            out.append(f'  <link name="shank_{s}_link"/>\n')
+            tip = np.array([-p["l4a"], 0.0, 0.0])
+            out.append(f'  <link name="shank_{s}_link">\n{_urdf_segment(zero, tip, _SHANK_RADIUS, "    ")}  </link>\n')
             revolute(f"knee_{s}", f"thigh_{s}_link", f"shank_{s}_link", l3 + np.array([0.0, 0.0, -p["l4b"]]), "0 -1 0")
-            fixed_point(f"foot_{s}", f"shank_{s}_link", np.array([-p["l4a"], 0.0, 0.0]), sphere=True)
+            fixed_point(f"foot_{s}", f"shank_{s}_link", tip, sphere=True)
         else:
             fixed_point(f"foot_{s}", f"thigh_{s}_link", l3 + _l4(p, kq[k]), sphere=True)
-        fixed_point(f"thruster_{s}", "body", lt)
+        fixed_point(f"thruster_{s}", "body", lt, marker=_THRUSTER_RADIUS)
     out.append("</robot>\n")
     return "".join(out)
 
@@ -364,24 +399,25 @@ def mjcf_string(
     o.append('      <freejoint name="root"/>\n')
     o.append(inertial(p["m_b"], np.zeros(3), 0.5 * (p["i_b"] + p["i_b"].T), "      "))
     o.append(
-        '      <geom type="box" size="0.06 0.12 0.08" contype="0" conaffinity="0" group="1" rgba="0.3 0.4 0.8 0.5"/>\n'
+        f'      <geom type="box" size="{_vec(np.array(_BODY_HALF_SIZE))}" contype="0" conaffinity="0" group="1" '
+        'rgba="0.3 0.4 0.8 0.5"/>\n'
     )
     for k, (s, sign) in enumerate(_SIDES):
         l1, l2, l3, lt = (_mirror(p[n], sign) for n in ("l1", "l2", "l3", "lt"))
         i_h, i_k = _mirror_inertia(p["i_h"], sign), _mirror_inertia(p["i_k"], sign)
-        o.append(f'      <site name="thruster_{s}" pos="{_vec(lt)}" size="0.02"/>\n')
+        o.append(f'      <site name="thruster_{s}" pos="{_vec(lt)}" size="{_num(_THRUSTER_RADIUS)}"/>\n')
         o.append(f'      <body name="pelvis_{s}_link" pos="{_vec(l1)}">\n')
         o.append(f'        <joint name="pelvis_{s}" type="hinge" axis="1 0 0"/>\n')
         o.append(inertial(p["m_h"], l2, i_h, "        "))
         o.append(
-            f'        <geom type="capsule" fromto="0 0 0 {_vec(l2)}" size="0.012" contype="0" conaffinity="0" group="1"/>\n'
+            f'        <geom type="capsule" fromto="0 0 0 {_vec(l2)}" size="{_num(_LINK_RADIUS)}" contype="0" conaffinity="0" group="1"/>\n'
         )
         o.append(f'        <body name="thigh_{s}_link" pos="{_vec(l2)}">\n')
         o.append(f'          <joint name="hip_{s}" type="hinge" axis="0 1 0"/>\n')
         o.append(inertial(p["m_k"], l3, i_k, "          "))
         o.append(f'          <site name="knee_mass_{s}" pos="{_vec(l3)}" size="0.01"/>\n')
         o.append(
-            f'          <geom type="capsule" fromto="0 0 0 {_vec(l3)}" size="0.012" contype="0" conaffinity="0" group="1"/>\n'
+            f'          <geom type="capsule" fromto="0 0 0 {_vec(l3)}" size="{_num(_LINK_RADIUS)}" contype="0" conaffinity="0" group="1"/>\n'
         )
         if knee == "servo":
             centre = l3 + np.array([0.0, 0.0, -p["l4b"]])
@@ -395,7 +431,7 @@ def mjcf_string(
             o.append(f'            <site name="foot_{s}" pos="{_vec(tip)}" size="0.008"/>\n')
             o.append(f'            <geom name="foot_{s}" pos="{_vec(tip)}" {foot_geom}/>\n')
             o.append(
-                f'            <geom type="capsule" fromto="0 0 0 {_vec(tip)}" size="0.008" contype="0" conaffinity="0" group="1"/>\n'
+                f'            <geom type="capsule" fromto="0 0 0 {_vec(tip)}" size="{_num(_SHANK_RADIUS)}" contype="0" conaffinity="0" group="1"/>\n'
             )
             o.append("          </body>\n")
         else:
@@ -403,7 +439,7 @@ def mjcf_string(
             o.append(f'          <site name="foot_{s}" pos="{_vec(foot)}" size="0.008"/>\n')
             o.append(f'          <geom name="foot_{s}" pos="{_vec(foot)}" {foot_geom}/>\n')
             o.append(
-                f'          <geom type="capsule" fromto="{_vec(l3)} {_vec(foot)}" size="0.008" contype="0" conaffinity="0" group="1"/>\n'
+                f'          <geom type="capsule" fromto="{_vec(l3)} {_vec(foot)}" size="{_num(_SHANK_RADIUS)}" contype="0" conaffinity="0" group="1"/>\n'
             )
         o.append("        </body>\n      </body>\n")
     o.append("    </body>\n  </worldbody>\n")
