@@ -167,3 +167,53 @@ def test_a_closed_pipe_ends_with_one_line_and_a_nonzero_status() -> None:
     err = proc.stderr.read()
     assert proc.wait(timeout=60) == 141
     assert err.strip().splitlines() == ["harpy-rs: output closed by the reader (broken pipe)"]
+
+
+def test_sweep_limit_cycle_and_push_study_commands(tmp_path, capsys) -> None:
+    grid = tmp_path / "grid.toml"
+    grid.write_text("speed = [0.2, 0.3]\nthrust_fraction = [0.0, 0.3]\n[defaults]\nduration = 2.0\nsettle = 1.0\n")
+    out = tmp_path / "sweep.parquet"
+    assert cli.main(["sweep", str(grid), "--out", str(out), "--no-progress", "--threads", "1"]) == 0
+    assert "4 runs (4 run now, 0 from the checkpoint)" in capsys.readouterr().out
+    res = hr.read_sweep(out)
+    assert sorted(zip(res.table.column("speed").to_pylist(), res.table.column("thrust_fraction").to_pylist())) == [
+        (0.2, 0.0),
+        (0.2, 0.3),
+        (0.3, 0.0),
+        (0.3, 0.3),
+    ]
+    alone = hr.simulate_walk(**res.walk_kwargs(0))
+    assert res.table.column("mean_speed").to_pylist()[0] == alone.summary()["mean_speed"]
+    assert cli.main(["sweep", str(grid), "--out", str(out), "--no-progress"]) == 0  # resumes: nothing to run
+    assert "(0 run now, 4 from the checkpoint)" in capsys.readouterr().out
+
+    assert cli.main(["limit-cycle", "--set", "speed=0.25", "--json", str(tmp_path / "lc.json")]) == 0
+    printed = capsys.readouterr().out
+    lc = json.loads((tmp_path / "lc.json").read_text())
+    assert "stable: yes" in printed and lc["stable"] and lc["spectral_radius"] < 1 and lc["config"]["speed"] == 0.25
+
+    args = ["push-study", "--thrust-fractions", "0", "0.3", "--impulses", "1", "--directions", "0", "--phases", "0.5"]
+    assert cli.main([*args, "--out", str(tmp_path / "ps")]) == 0
+    assert "| vertical 0.3 |" in capsys.readouterr().out
+    study = json.loads((tmp_path / "ps" / "push_study.json").read_text())
+    assert len(study["runs"]) == 3 and (tmp_path / "ps" / "push_study.png").stat().st_size > 0
+
+
+def test_user_errors_of_every_command_end_in_one_line(tmp_path, capsys) -> None:
+    (tmp_path / "bad.toml").write_text("x = [\n")
+    (tmp_path / "scalar.toml").write_text("controller = 3\n")
+    cases = [
+        ["walk", "--config", str(tmp_path / "missing.toml")],
+        ["walk", "--config", str(tmp_path / "bad.toml")],
+        ["walk", "--config", str(tmp_path / "scalar.toml")],
+        ["walk", "--params", str(tmp_path / "missing.toml")],
+        ["sweep", str(tmp_path / "missing.toml")],
+        ["sweep", str(tmp_path / "bad.toml")],
+        ["limit-cycle", "--config", str(tmp_path / "bad.toml")],
+        ["push-study", "--params", str(tmp_path / "bad.toml")],
+        ["export", "--urdf", str(tmp_path)],
+    ]
+    for argv in cases:
+        assert cli.main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("harpy-rs: error: "), (argv, err)

@@ -48,12 +48,28 @@ def _params_label(args: argparse.Namespace) -> str:
     return str(args.params)
 
 
+def _toml(path: str, what: str) -> dict[str, Any]:
+    """A TOML file's table; a file that cannot be read or parsed is an error naming it."""
+    try:
+        with open(path, "rb") as f:
+            doc: dict[str, Any] = tomllib.load(f)
+            return doc
+    except OSError as e:
+        raise _core.InvalidInputError(
+            f"{path}: expected a readable TOML file of {what}, got {e.strerror or e}"
+        ) from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise _core.InvalidInputError(f"{path}: expected a TOML file of {what}, got {e}") from None
+
+
 def _load_config(path: str | None) -> dict[str, Any]:
     if not path:
         return {}
-    with open(path, "rb") as f:
-        doc = tomllib.load(f)
-    return dict(doc.get("controller", doc))
+    doc = _toml(path, "controller settings")
+    table = doc.get("controller", doc)
+    if not isinstance(table, dict):
+        raise _core.InvalidInputError(f"{path}: expected a [controller] table, got {type(table).__name__}")
+    return dict(table)
 
 
 def _push(spec: str) -> _core.Push:
@@ -207,6 +223,91 @@ def cmd_config(args: argparse.Namespace) -> int:
     return 0
 
 
+def _controller_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """--config's table, then each --set."""
+    config = _load_config(args.config)
+    config.update(_set_option(spec) for spec in args.set)
+    return config
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """A sweep from a TOML grid: its top-level keys (or a [grid] table) are the axes, each a
+    list of values; a [defaults] table holds the values every run shares."""
+    from .sweep import sweep
+
+    doc = _toml(args.grid, "a sweep grid")
+    defaults = doc.pop("defaults", {})
+    grid = doc.get("grid", doc)
+    if not isinstance(grid, dict) or not isinstance(defaults, dict):
+        raise _core.InvalidInputError(f"{args.grid}: expected a grid table of lists and a [defaults] table")
+    if args.duration is not None:
+        defaults["duration"] = args.duration
+    result = sweep(
+        grid,
+        path=args.out,
+        seed=args.seed,
+        threads=args.threads,
+        progress=not args.no_progress,
+        restart=args.restart,
+        **defaults,
+    )
+    statuses = result.table.column("status").to_pylist()
+    counts = ", ".join(f"{statuses.count(s)} {s}" for s in sorted(set(statuses)))
+    print(f"{len(statuses)} runs ({result.executed} run now, {result.reused} from the checkpoint): {counts}")
+    print(f"wrote {args.out} (read it with harpy_rs.read_sweep)")
+    return 0
+
+
+def cmd_limit_cycle(args: argparse.Namespace) -> int:
+    from .analysis import limit_cycle
+
+    lc = limit_cycle(
+        _load_params(args),
+        _controller_settings(args) or None,
+        settle_strides=args.settle_strides,
+    )
+    print(lc)
+    print(f"stable: {'yes' if lc.stable else 'no'} (all Floquet multipliers inside the unit circle)")
+    largest = sorted(lc.multipliers, key=abs, reverse=True)[:6]
+    print("largest multipliers: " + ", ".join(f"{m.real:.4f}{m.imag:+.4f}j (|{abs(m):.4f}|)" for m in largest))
+    if args.json:
+        out = {
+            "stable": lc.stable,
+            "spectral_radius": lc.spectral_radius,
+            "residual": lc.residual,
+            "period": lc.period,
+            "names": lc.names,
+            "fixed_point": lc.fixed_point.tolist(),
+            "multipliers": [[m.real, m.imag] for m in lc.multipliers],
+            "config": lc.config,
+        }
+        atomic_write_text(args.json, json.dumps(out, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+def cmd_push_study(args: argparse.Namespace) -> int:
+    from .analysis import push_recovery_study
+
+    out = Path(args.out)
+    study = push_recovery_study(
+        thrust_fractions=args.thrust_fractions,
+        impulses=args.impulses,
+        directions=args.directions,
+        phases=args.phases,
+        params=_load_params(args),
+        threads=args.threads,
+    )
+    print(study.table())
+    atomic_write_text(out / "push_study.json", json.dumps({"largest": study.largest, "runs": study.runs}, indent=1))
+    written = [out / "push_study.json"]
+    if not args.no_figures:
+        study.figure(str(out / "push_study.png"))
+        written.append(out / "push_study.png")
+    print("wrote " + ", ".join(map(str, written)))
+    return 0
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     p = _load_params(args)
     if not (args.urdf or args.mjcf):
@@ -324,6 +425,37 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("config", help="print every controller setting: default, unit, range, meaning (as TOML)")
     c.add_argument("--config", help="TOML file of controller settings whose values to print instead of the defaults")
     c.set_defaults(func=cmd_config)
+
+    sw = sub.add_parser("sweep", help="run a parameter sweep from a TOML grid into a Parquet file (resumable)")
+    sw.add_argument(
+        "grid", help="TOML file: axes as lists at the top level (or in [grid]); shared values in [defaults]"
+    )
+    sw.add_argument("--out", default="sweep.parquet", help="the Parquet file (default sweep.parquet); rerun to resume")
+    sw.add_argument("--duration", type=float, help="simulated time of each run, s (default: [defaults] or 10)")
+    sw.add_argument("--seed", type=int, default=0, help="root seed of the runs' start-state perturbations")
+    sw.add_argument("--threads", type=int, help="threads of the batch (default: all cores)")
+    sw.add_argument("--restart", action="store_true", help="start over instead of resuming a checkpoint")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.set_defaults(func=cmd_sweep)
+
+    lc = sub.add_parser("limit-cycle", help="certify the walk's limit cycle (fixed point, Floquet multipliers)")
+    add_params(lc)
+    lc.add_argument("--config", help="TOML file of controller settings")
+    lc.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="any controller setting")
+    lc.add_argument("--settle-strides", type=int, default=30, help="strides walked before the search (default 30)")
+    lc.add_argument("--json", help="also write the result to this JSON file")
+    lc.set_defaults(func=cmd_limit_cycle)
+
+    ps = sub.add_parser("push-study", help="push recovery against thrust (docs/analysis.md)")
+    add_params(ps)
+    ps.add_argument("--thrust-fractions", type=float, nargs="+", default=[0.0, 0.1, 0.2, 0.3, 0.4, 0.5])
+    ps.add_argument("--impulses", type=float, nargs="+", default=[0.5 * k for k in range(1, 13)], help="N*s")
+    ps.add_argument("--directions", type=float, nargs="+", default=[0.0, 90.0, 180.0, 270.0], help="deg from +x")
+    ps.add_argument("--phases", type=float, nargs="+", default=[0.25, 0.5, 0.75], help="fraction of a stance")
+    ps.add_argument("--threads", type=int, help="threads of the batch (default: all cores)")
+    ps.add_argument("--out", default="harpy_out", help="output directory (default harpy_out)")
+    ps.add_argument("--no-figures", action="store_true", help="no figure")
+    ps.set_defaults(func=cmd_push_study)
 
     e = sub.add_parser("export", help="export the model as URDF / MJCF")
     add_params(e)
