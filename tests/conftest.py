@@ -17,6 +17,11 @@ from hypothesis import strategies as st
 
 import harpy_rs as hr
 
+# MuJoCo picks its OpenGL backend when first imported: without a display, offscreen EGL (the MuJoCo
+# replay's test renders; the crosscheck tests do not draw).
+if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
 settings.register_profile("dev", max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 settings.register_profile(
     "ci", max_examples=200, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]

@@ -308,6 +308,23 @@ def cmd_push_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    """A saved walk in 3-D: a Rerun recording and/or a MuJoCo replay (viewer or MP4)."""
+    from . import view
+    from .walk import WalkResult
+
+    result = WalkResult.load(args.result)
+    if not (args.rerun or args.mujoco or args.viewer):
+        raise _core.InvalidInputError("view: give --rerun PATH.rrd, --mujoco PATH.mp4 and/or --viewer")
+    if args.rerun:
+        print(f"wrote {view.to_rerun(result, args.rerun, every=args.every)} (open it with: rerun {args.rerun})")
+    if args.mujoco:
+        print(f"wrote {view.mujoco_replay(result, args.mujoco, viewer=False)}")
+    if args.viewer:
+        view.mujoco_replay(result, viewer=True)
+    return 0
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     p = _load_params(args)
     if not (args.urdf or args.mjcf):
@@ -456,6 +473,14 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--out", default="harpy_out", help="output directory (default harpy_out)")
     ps.add_argument("--no-figures", action="store_true", help="no figure")
     ps.set_defaults(func=cmd_push_study)
+
+    v = sub.add_parser("view", help="a saved walk in 3-D: a Rerun recording, a MuJoCo replay (extra: harpy-rs[view])")
+    v.add_argument("result", help="a walk result file (walk.npz, as `walk` writes)")
+    v.add_argument("--rerun", metavar="PATH.rrd", help="write a Rerun recording (open it with `rerun PATH.rrd`)")
+    v.add_argument("--every", type=int, default=10, help="recorded ticks per Rerun frame (default 10)")
+    v.add_argument("--mujoco", metavar="PATH.mp4", help="render the walk in MuJoCo offscreen to an MP4")
+    v.add_argument("--viewer", action="store_true", help="replay it in MuJoCo's viewer (needs a display)")
+    v.set_defaults(func=cmd_view)
 
     e = sub.add_parser("export", help="export the model as URDF / MJCF")
     add_params(e)

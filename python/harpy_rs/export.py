@@ -273,6 +273,8 @@ def urdf_string(
         out.append(_urdf_segment(zero, l3, _LINK_RADIUS, "    "))
         if knee != "joint":  # the shank drawn in the thigh, to the foot at the fixed angle
             out.append(_urdf_segment(l3, l3 + _l4(p, kq[k]), _SHANK_RADIUS, "    "))
+        else:  # from the knee down to the crank's centre (the crank itself is drawn in the shank)
+            out.append(_urdf_segment(l3, l3 + np.array([0.0, 0.0, -p["l4b"]]), _SHANK_RADIUS, "    "))
         out.append("  </link>\n")
         revolute(f"hip_{s}", f"pelvis_{s}_link", f"thigh_{s}_link", l2, "0 1 0")
         fixed_point(f"knee_mass_{s}", f"thigh_{s}_link", l3)
@@ -422,6 +424,10 @@ def mjcf_string(
         if knee == "servo":
             centre = l3 + np.array([0.0, 0.0, -p["l4b"]])
             tip = np.array([-p["l4a"], 0.0, 0.0])
+            o.append(
+                f'          <geom type="capsule" fromto="{_vec(l3)} {_vec(centre)}" size="{_num(_SHANK_RADIUS)}" '
+                'contype="0" conaffinity="0" group="1"/>\n'
+            )
             o.append(f'          <body name="shank_{s}_link" pos="{_vec(centre)}">\n')
             o.append(f'            <joint name="knee_{s}" type="hinge" axis="0 -1 0" armature="{_num(arm)}"/>\n')
             small = 1e-6
