@@ -28,6 +28,9 @@ nav:
       - Analyses and sweeps: api/analysis.md
       - Export and views: api/export.md
       - Errors: api/errors.md
+validation:
+  links:
+    anchors: warn  # a link to a heading that is not there fails the strict build
 plugins:
   - search
   - mkdocstrings:
@@ -46,6 +49,8 @@ markdown_extensions:
   - admonition
   - toc:
       permalink: true
+      # GitHub's slugs (unicode kept), so the docs' links to headings work in both places
+      slugify: !!python/object/apply:pymdownx.slugs.slugify {kwds: {case: lower}}
   - pymdownx.highlight
   - pymdownx.superfences
   - pymdownx.snippets:
