@@ -195,7 +195,7 @@ def test_sweep_limit_cycle_and_push_study_commands(tmp_path, capsys) -> None:
     args = ["push-study", "--thrust-fractions", "0", "0.3", "--impulses", "1", "--directions", "0", "--phases", "0.5"]
     assert cli.main([*args, "--out", str(tmp_path / "ps")]) == 0
     assert "| vertical 0.3 |" in capsys.readouterr().out
-    study = json.loads((tmp_path / "ps" / "push_study.json").read_text())
+    study = json.loads((tmp_path / "ps" / "push_study.json").read_text(), parse_constant=lambda c: pytest.fail(c))
     assert len(study["runs"]) == 3 and (tmp_path / "ps" / "push_study.png").stat().st_size > 0
 
 

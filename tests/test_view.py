@@ -52,6 +52,18 @@ def test_rerun_recording_has_every_entity_once_per_frame(walk: hr.WalkResult, tm
     assert sorted(p.name for p in (tmp_path / "sub").iterdir()) == ["walk.rrd"]  # no temporary left
 
 
+def test_two_walks_are_two_recordings(walk: hr.WalkResult, tmp_path: Path) -> None:
+    other = hr.simulate_walk(duration=1.0, speed=0.25)  # same length and status, another walk
+    ids = []
+    for r, name in [(walk, "a.rrd"), (other, "b.rrd"), (walk, "c.rrd")]:
+        view.to_rerun(r, tmp_path / name, every=50)
+        out = subprocess.run(
+            [sys.executable, "-m", "rerun", "rrd", "print", str(tmp_path / name)], capture_output=True, text=True
+        )
+        ids.append(re.search(r'"(harpy_rs-walk-[0-9a-f]+)"', out.stdout).group(1))  # type: ignore[union-attr]
+    assert ids[0] == ids[2] != ids[1]  # the same walk keeps its id
+
+
 def test_rerun_arguments_are_checked(walk: hr.WalkResult, tmp_path: Path) -> None:
     for every in (0, 2.5, True):
         with pytest.raises(hr.InvalidInputError, match="every"):

@@ -286,6 +286,17 @@ def cmd_limit_cycle(args: argparse.Namespace) -> int:
     return 0
 
 
+def _without_nan(value: Any) -> Any:
+    """The same data with every float NaN (or ±inf) as None."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _without_nan(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_without_nan(v) for v in value]
+    return value
+
+
 def cmd_push_study(args: argparse.Namespace) -> int:
     from .analysis import push_recovery_study
 
@@ -299,7 +310,9 @@ def cmd_push_study(args: argparse.Namespace) -> int:
         threads=args.threads,
     )
     print(study.table())
-    atomic_write_text(out / "push_study.json", json.dumps({"largest": study.largest, "runs": study.runs}, indent=1))
+    # strict JSON: the NaN of a quantity that is undefined (no recovery step) written as null
+    study_json = json.dumps(_without_nan({"largest": study.largest, "runs": study.runs}), indent=1, allow_nan=False)
+    atomic_write_text(out / "push_study.json", study_json)
     written = [out / "push_study.json"]
     if not args.no_figures:
         study.figure(str(out / "push_study.png"))

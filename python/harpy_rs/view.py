@@ -12,6 +12,7 @@ result (`WalkResult.load`) replays without rerunning anything.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 import warnings
@@ -80,7 +81,9 @@ def to_rerun(result: WalkResult, path: str | os.PathLike[str], *, every: int = 1
     from .export import _BODY_HALF_SIZE
 
     with atomic_temporary(path, suffix=".rrd") as tmp:
-        rec = rr.RecordingStream("harpy_rs", recording_id=f"harpy_rs-{result.status}-{len(result.t)}")
+        # one id per walk (its states' digest): two walks opened together stay two recordings
+        digest = hashlib.sha256(np.ascontiguousarray(result.x).tobytes()).hexdigest()[:16]
+        rec = rr.RecordingStream("harpy_rs", recording_id=f"harpy_rs-walk-{digest}")
         rec.save(str(tmp))
         if len(rows):
             every_point = np.concatenate([pts["body"], pts["foot_l"], pts["foot_r"]])
