@@ -15,6 +15,7 @@ One section per class of the issue (docs/reliability.md states the promises):
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
@@ -722,6 +723,13 @@ WRITERS: dict[str, Callable[[Path], Any]] = {
     "write_mjcf": lambda p: export.write_mjcf(P, p),
     "sweep": lambda p: hr.sweep({"speed": [0.2]}, path=p, duration=0.05, restart=True),
 }
+if importlib.util.find_spec("rerun") and importlib.util.find_spec("mujoco"):  # the [view] extra
+    from harpy_rs import view as hr_view
+
+    WRITERS["view.to_rerun"] = lambda p: hr_view.to_rerun(hr.simulate_walk(duration=0.05), p, every=25)
+    WRITERS["view.mujoco_replay"] = lambda p: hr_view.mujoco_replay(
+        hr.simulate_walk(duration=0.08), p, fps=25, size=(64, 48), viewer=False
+    )
 
 
 @pytest.mark.parametrize("writer", sorted(WRITERS))
