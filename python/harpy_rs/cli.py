@@ -26,6 +26,7 @@ else:  # pragma: no cover (Python 3.10: the same parser, from PyPI)
 
 from . import _core
 from ._io import atomic_write_text
+from .params_io import read_toml
 
 _PRESETS = ("harpy", "lab")
 # The controller's defaults are tuned for the harpy preset. The lab model stands taller (CoM
@@ -48,24 +49,10 @@ def _params_label(args: argparse.Namespace) -> str:
     return str(args.params)
 
 
-def _toml(path: str, what: str) -> dict[str, Any]:
-    """A TOML file's table; a file that cannot be read or parsed is an error naming it."""
-    try:
-        with open(path, "rb") as f:
-            doc: dict[str, Any] = tomllib.load(f)
-            return doc
-    except OSError as e:
-        raise _core.InvalidInputError(
-            f"{path}: expected a readable TOML file of {what}, got {e.strerror or e}"
-        ) from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise _core.InvalidInputError(f"{path}: expected a TOML file of {what}, got {e}") from None
-
-
 def _load_config(path: str | None) -> dict[str, Any]:
     if not path:
         return {}
-    doc = _toml(path, "controller settings")
+    doc = read_toml(path, "controller settings")
     table = doc.get("controller", doc)
     if not isinstance(table, dict):
         raise _core.InvalidInputError(f"{path}: expected a [controller] table, got {type(table).__name__}")
@@ -235,7 +222,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     list of values; a [defaults] table holds the values every run shares."""
     from .sweep import sweep
 
-    doc = _toml(args.grid, "a sweep grid")
+    doc = read_toml(args.grid, "a sweep grid")
     defaults = doc.pop("defaults", {})
     grid = doc.get("grid", doc)
     if not isinstance(grid, dict) or not isinstance(defaults, dict):

@@ -16,7 +16,22 @@ else:  # pragma: no cover (Python 3.10: the same parser, from PyPI)
 
 from . import _core
 
-__all__ = ["params_from_toml"]
+__all__ = ["params_from_toml", "read_toml"]
+
+
+def read_toml(path: str | os.PathLike[str], what: str) -> dict[str, Any]:
+    """A TOML file's table; a file that cannot be read or parsed is an InvalidInputError naming
+    it and `what` it should hold."""
+    source = os.fspath(path)
+    try:
+        doc: dict[str, Any] = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        return doc
+    except OSError as e:
+        raise _core.InvalidInputError(
+            f"{source}: expected a readable TOML file of {what}, got {e.strerror or e}"
+        ) from e
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise _core.InvalidInputError(f"{source}: expected a TOML file of {what}, got {e}") from e
 
 
 def params_from_toml(path: str | os.PathLike[str]) -> _core.Params:
@@ -24,12 +39,7 @@ def params_from_toml(path: str | os.PathLike[str]) -> _core.Params:
     optional ``preset = "lab"`` key naming the base (default "harpy"). A file that cannot be read
     or parsed raises InvalidInputError naming it."""
     source = os.fspath(path)
-    try:
-        doc = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as e:
-        raise _core.InvalidInputError(f"{source}: expected a readable TOML file, got {e.strerror or e}") from e
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise _core.InvalidInputError(f"{source}: expected a TOML file, got {e}") from e
+    doc = read_toml(path, "parameters")
     table = doc.get("params", doc)
     if not isinstance(table, dict):
         raise _core.InvalidInputError(f"{source}: expected a [params] table, got {type(table).__name__}")

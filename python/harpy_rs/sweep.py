@@ -123,6 +123,7 @@ import numpy as np
 from . import _core
 from . import walk as _walk
 from ._io import atomic_open, atomic_path
+from ._optional import require
 from ._schema import CONTROLLER_FIELDS, RUN_DEFAULTS, RUN_FIELDS, SUMMARY_FIELDS
 from ._schema import PARAM_FIELDS as _PARAM_TABLE
 from .walk import ControllerConfig, simulate_batch
@@ -774,7 +775,7 @@ class SweepResult:
     def to_pandas(self) -> Any:
         """The table as a ``pandas.DataFrame``, the metadata in ``DataFrame.attrs["harpy_rs"]``.
         Needs pandas (``pip install "harpy-rs[pandas]"``)."""
-        _walk._require_pandas("SweepResult.to_pandas")
+        require("pandas", "SweepResult.to_pandas", "pandas")
         frame = self.table.to_pandas()
         frame.attrs["harpy_rs"] = self.metadata
         return frame

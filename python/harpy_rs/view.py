@@ -23,6 +23,7 @@ import numpy as np
 
 from . import _core
 from ._io import atomic_temporary
+from ._optional import require
 from .walk import WalkResult
 
 __all__ = ["mujoco_replay", "to_rerun"]
@@ -30,13 +31,6 @@ __all__ = ["mujoco_replay", "to_rerun"]
 #: Arrow length per newton of force in the recording (m/N): the robot's weight (≈ 48 N) draws as
 #: a 0.24 m arrow.
 FORCE_SCALE = 0.005
-
-
-def _require(module: str, what: str) -> Any:
-    try:
-        return __import__(module)
-    except ImportError:
-        raise ImportError(f'{what} needs {module}, an optional dependency: pip install "harpy-rs[view]"') from None
 
 
 def _every(every: int) -> int:
@@ -70,7 +64,7 @@ def to_rerun(result: WalkResult, path: str | os.PathLike[str], *, every: int = 1
     feet, the whole-robot CoM, the capture point on the ground and the swing-foot target, the
     ground forces at the feet and the thrust at the thrusters as arrows (``FORCE_SCALE`` m/N),
     and the terrain under the walk as a mesh (static). Written atomically; returns the path."""
-    rr = _require("rerun", "view.to_rerun")
+    rr = require("rerun", "view.to_rerun", "view")
     step = _every(every)
     if not isinstance(result, WalkResult):
         raise _core.InvalidInputError(f"result: expected a harpy_rs.WalkResult, got {type(result).__name__}")
@@ -143,7 +137,7 @@ def mujoco_replay(
     `harpy_rs.plots.walk_animation` at `path`. Returns the MP4's path (None for the viewer)."""
     if "mujoco" not in sys.modules and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen without a display (read at import)
-    mujoco = _require("mujoco", "view.mujoco_replay")
+    mujoco = require("mujoco", "view.mujoco_replay", "view")
     from . import export
 
     if not isinstance(result, WalkResult):

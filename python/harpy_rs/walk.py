@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from ._io import atomic_open
+from ._optional import require
 from ._schema import CHANNEL_FIELDS, EVENT_FIELDS, RUN_DEFAULTS, ControllerConfig
 
 __all__ = ["REDUCED_STATE_NAMES", "ControllerConfig", "WalkController", "WalkResult", "reduced_state", "simulate_walk"]
@@ -32,14 +33,6 @@ REDUCED_STATE_NAMES: tuple[str, ...] = tuple(_core.REDUCED_STATE_NAMES)
 #: per-event arrays (name, row shape, dtype, unit and doc of each: harpy_rs._schema).
 _ARRAYS: tuple[str, ...] = tuple(f.name for f in CHANNEL_FIELDS + EVENT_FIELDS)
 _RESULT_FORMAT = "harpy_rs.walk/2"
-
-
-def _require_pandas(what: str) -> None:
-    """Raises an ImportError naming the extra when pandas is not installed."""
-    try:
-        import pandas  # noqa: F401
-    except ImportError:
-        raise ImportError(f'{what} needs pandas, an optional dependency: pip install "harpy-rs[pandas]"') from None
 
 
 def _result_from(cls: type[WalkResult], arrays: dict[str, Any], meta: dict[str, Any]) -> WalkResult:
@@ -233,7 +226,7 @@ class WalkResult(_core.WalkRecord):
         """The per-tick channels as a ``pandas.DataFrame`` (from ``to_arrow``; rows of shape (k,)
         as arrays in their cells), the run's metadata in ``DataFrame.attrs["harpy_rs"]``. Needs
         pandas (``pip install "harpy-rs[pandas]"``)."""
-        _require_pandas("WalkResult.to_pandas")
+        require("pandas", "WalkResult.to_pandas", "pandas")
         frame = self.to_arrow().to_pandas()
         frame.attrs["harpy_rs"] = self._meta()
         return frame

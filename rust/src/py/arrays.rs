@@ -83,19 +83,21 @@ fn values(a: &PyReadonlyArrayDyn<'_, f64>, field: &str) -> PyResult<Vec<f64>> {
     Ok(out)
 }
 
-fn check_finite(field: &str, shape: &[usize], data: &[f64]) -> PyResult<()> {
-    if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-        // Flat index → multi-index for the message.
-        let mut idx = vec![0; shape.len()];
-        let mut rem = i;
-        for d in (0..shape.len()).rev() {
-            idx[d] = rem % shape[d].max(1);
-            rem /= shape[d].max(1);
-        }
-        let at = idx.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ");
-        return Err(input_err(format!("{field}[{at}]"), "a finite number", data[i]));
+/// Every value finite, else an error naming the first bad one by its multi-index.
+pub(super) fn check_finite(field: &str, shape: &[usize], data: &[f64]) -> PyResult<()> {
+    // One vectorised pass; the element is located only when one is bad.
+    if data.iter().fold(true, |ok, v| ok & v.is_finite()) {
+        return Ok(());
     }
-    Ok(())
+    let i = data.iter().position(|v| !v.is_finite()).expect("a non-finite value");
+    let mut idx = vec![0; shape.len()];
+    let mut rem = i;
+    for d in (0..shape.len()).rev() {
+        idx[d] = rem % shape[d].max(1);
+        rem /= shape[d].max(1);
+    }
+    let at = idx.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ");
+    Err(input_err(format!("{field}[{at}]"), "a finite number", data[i]))
 }
 
 /// A single item of shape `inner` or a stack (N, *inner). Returns the values (row-major),
@@ -127,7 +129,7 @@ pub fn item_or_stack(obj: &Bound<'_, PyAny>, field: &str, inner: &[usize]) -> Py
 }
 
 /// None for an item of shape `inner`, N for a stack (N, *inner); else an error naming both.
-fn stack_len(field: &str, shape: &[usize], inner: &[usize]) -> PyResult<Option<usize>> {
+pub(super) fn stack_len(field: &str, shape: &[usize], inner: &[usize]) -> PyResult<Option<usize>> {
     if shape == inner {
         Ok(None)
     } else if shape.len() == inner.len() + 1 && shape[1..] == *inner {

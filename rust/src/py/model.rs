@@ -1,10 +1,10 @@
 //! `HarpyModel` and `Trajectory`: the model's functions of a state, and the open-loop run.
 //! Every array method takes one state (30,) or a stack (N, 30) and answers in kind.
 
-use super::arrays::{array, fixed, integer, item_or_stack, out_shape, scalar};
+use super::arrays::{array, common_len, fixed, integer, item_or_stack, out_shape, scalar};
 use super::errors::{IntoPyResult, input_err, to_py};
 use super::params::PyParams;
-use super::stacks::{Rows, common_len, fill, state_at};
+use super::stacks::{Rows, fill, state_at};
 use crate::error::{HarpyError, catch_panic};
 use crate::model::dynamics::{Inputs, Model};
 use crate::model::state::{NX, State};

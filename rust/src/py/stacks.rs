@@ -3,7 +3,7 @@
 //! numpy array returned — no intermediate vectors of the stack's size, so the cost per state does
 //! not grow with the stack.
 
-use super::arrays::{item_or_stack, out_shape, shape_str};
+use super::arrays::{check_finite, item_or_stack, out_shape, stack_len};
 use super::errors::{IntoPyResult, input_err, to_py};
 use crate::error::catch_panic;
 use crate::model::state::State;
@@ -99,44 +99,6 @@ pub fn state_at(rows: &RowSlices<'_>, field: &str, i: usize) -> crate::error::Re
         Err(e) if rows.stacked => Err(State::from_slice(&format!("{field}[{i}]"), chunk).err().unwrap_or(e)),
         Err(e) => Err(e),
     }
-}
-
-/// The stack length of several arguments: each single (None) or a stack of the same N.
-pub fn common_len(args: &[(&str, Option<usize>)]) -> PyResult<Option<usize>> {
-    super::arrays::common_len(args)
-}
-
-fn stack_len(field: &str, shape: &[usize], inner: &[usize]) -> PyResult<Option<usize>> {
-    if shape == inner {
-        Ok(None)
-    } else if shape.len() == inner.len() + 1 && shape[1..] == *inner {
-        Ok(Some(shape[0]))
-    } else {
-        let mut stack = vec![0usize; inner.len() + 1];
-        stack[1..].copy_from_slice(inner);
-        let stack_s = shape_str(&stack).replacen('0', "N", 1);
-        Err(input_err(
-            field,
-            format!("shape {} or {}", shape_str(inner), stack_s),
-            format!("shape {}", shape_str(shape)),
-        ))
-    }
-}
-
-fn check_finite(field: &str, shape: &[usize], data: &[f64]) -> PyResult<()> {
-    // One vectorised pass; the element is located only when one is bad.
-    if data.iter().fold(true, |ok, v| ok & v.is_finite()) {
-        return Ok(());
-    }
-    let i = data.iter().position(|v| !v.is_finite()).expect("a non-finite value");
-    let mut idx = vec![0; shape.len()];
-    let mut rem = i;
-    for d in (0..shape.len()).rev() {
-        idx[d] = rem % shape[d].max(1);
-        rem /= shape[d].max(1);
-    }
-    let at = idx.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ");
-    Err(input_err(format!("{field}[{at}]"), "a finite number", data[i]))
 }
 
 /// A fresh float64 array of shape (n, *inner) (inner for one item) filled by `f(i, row)` for
