@@ -174,3 +174,16 @@ def test_one_version_everywhere() -> None:
     assert hr.__version__ == cargo.group(1) == citation.group(1)
     assert importlib.metadata.version("harpy-rs") == hr.__version__
     assert 'version = "' not in (root / "pyproject.toml").read_text().split("[project]")[1].split("[")[0]
+
+
+def test_extension_uses_the_stable_abi() -> None:
+    # One wheel per platform for every CPython >= 3.10 (pyo3's abi3-py310, Cargo.toml): the
+    # extension is tagged for the stable ABI, not for this interpreter's own.
+    import sys
+
+    import harpy_rs._core as core
+
+    if sys.platform == "win32":
+        assert core.__file__.endswith(".pyd")
+    else:
+        assert core.__file__.endswith(".abi3.so"), core.__file__
