@@ -59,11 +59,9 @@ jobs:
         with:
           python-version: "3.10"
       - name: Build the wheel (dist profile, abi3)
+        # On x86-64 Linux build.rs adds the x86-64-v3 build of the extension (loaded on CPUs
+        # that have it); every wheel runs on any CPU of its architecture.
         uses: PyO3/maturin-action@e83996d129638aa358a18fbd1dfb82f0b0fb5d3b # v1.51.0
-        env:
-          # A wheel runs on any CPU of its architecture: the baseline x86-64, not the x86-64-v3
-          # that .cargo/config.toml selects for builds from source (docs/benchmarks.md).
-          RUSTFLAGS: ${{ contains(matrix.target, 'x86_64') && '-C target-cpu=x86-64' || '' }}
         with:
           target: ${{ matrix.target }}
           manylinux: ${{ matrix.manylinux || 'off' }}

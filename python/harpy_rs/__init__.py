@@ -15,7 +15,7 @@ from typing import Any
 
 from . import _cpu
 
-_cpu.check()  # before the extension runs any instruction
+_cpu.load_core()  # the x86-64-v3 build of the extension where this CPU runs it
 
 from . import _core, params_io, state  # noqa: F401 (params_io registers the file formats)
 from ._core import (

@@ -23,8 +23,9 @@ pub use model::state::State;
 pub use model::terrain::Terrain;
 pub use numerics::integrate::{Method, Stepper};
 
-/// The instruction-set level this build was compiled for (`.cargo/config.toml` selects
-/// x86-64-v3 on x86-64 Linux): "x86-64-v3", "x86-64" (baseline) or the architecture's name.
+/// The instruction-set level this build was compiled for: "x86-64-v3" (the Python extension's
+/// second build on x86-64 Linux, build.rs, or a build with `RUSTFLAGS="-C
+/// target-cpu=x86-64-v3"`), "x86-64" (the baseline) or the architecture's name.
 pub const BUILD_TARGET: &str = if cfg!(target_arch = "x86_64") {
     if cfg!(all(target_feature = "avx2", target_feature = "fma", target_feature = "bmi2")) {
         "x86-64-v3"
