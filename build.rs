@@ -56,7 +56,10 @@ fn main() {
     flags.push_str("-Ctarget-cpu=x86-64-v3");
     let cargo = env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let status = Command::new(cargo)
-        .args(["build", "--lib", "--features", "python", "--profile", &profile, "--target", &target])
+        // Only the cdylib, as maturin builds it: with the rlib beside it in one rustc run the
+        // profile's fat LTO is not applied (measured: the walk 6 %, a step 12 % slower).
+        .args(["rustc", "--lib", "--crate-type", "cdylib", "--features", "python", "--profile", &profile])
+        .args(["--target", &target])
         .arg("--manifest-path")
         .arg(manifest_dir.join("Cargo.toml"))
         .arg("--target-dir")
