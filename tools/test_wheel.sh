@@ -33,6 +33,6 @@ import shutil, sys
 import harpy_rs
 assert "site-packages" in harpy_rs.__file__, harpy_rs.__file__
 assert shutil.which("cargo") is None and shutil.which("rustc") is None, "Rust is on the PATH"
-print("testing", harpy_rs.__file__, harpy_rs.__version__, "on Python", sys.version.split()[0])
+print("testing", harpy_rs.__file__, harpy_rs.__version__, harpy_rs._core.BUILD_TARGET, "on Python", sys.version.split()[0])
 PY
 PATH="$bin:$clean_path" "$bin/python" -m pytest -q -p no:cacheprovider tests

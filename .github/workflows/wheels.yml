@@ -78,6 +78,9 @@ jobs:
         if: ${{ !matrix.musl }}
         shell: bash
         run: PYTHON=python tools/test_wheel.sh dist
+      - name: pytest on the wheel's baseline build (the runner's CPU loads the x86-64-v3 one)
+        if: ${{ matrix.target == 'x86_64' && runner.os == 'Linux' }}
+        run: HARPY_RS_CPU=x86-64 PYTHON=python tools/test_wheel.sh dist
       - name: pytest on the wheel (Alpine)
         if: ${{ matrix.musl }}
         run: |
