@@ -49,6 +49,7 @@ def test_an_unknown_choice_is_an_import_error_naming_the_variable(monkeypatch, v
 
 
 def test_insisting_on_v3_where_it_cannot_run_says_why(monkeypatch):
+    monkeypatch.delitem(sys.modules, "harpy_rs._core")  # as before the first import (restored after)
     monkeypatch.setenv(_cpu.CPU_ENV, "x86-64-v3")
     monkeypatch.setattr(_cpu, "missing_x86_64_v3_flags", lambda: ["avx2", "fma"])
     monkeypatch.setattr(_cpu, "V3_BUILD", _cpu.V3_BUILD.with_name("__init__.py"))  # a file that exists
@@ -60,12 +61,21 @@ def test_insisting_on_v3_where_it_cannot_run_says_why(monkeypatch):
             _cpu.load_core()
 
 
+def test_reloading_the_package_keeps_the_loaded_build():
+    import importlib
+
+    before = hr._core
+    importlib.reload(hr)
+    assert hr._core is before and sys.modules["harpy_rs._core"] is before
+    assert hr.HarpyModel(hr.Params.default()).accelerations(hr.standing_state()).shape == (12,)
+
+
 def test_a_cpu_without_v3_keeps_the_baseline(monkeypatch):
+    monkeypatch.delitem(sys.modules, "harpy_rs._core")  # as before the first import (restored after)
     monkeypatch.delenv(_cpu.CPU_ENV, raising=False)
     monkeypatch.setattr(_cpu, "missing_x86_64_v3_flags", lambda: ["avx2"])
-    before = sys.modules["harpy_rs._core"]
-    _cpu.load_core()  # no error, nothing registered
-    assert sys.modules["harpy_rs._core"] is before
+    _cpu.load_core()  # no error, and nothing registered: the normal import finds the baseline
+    assert "harpy_rs._core" not in sys.modules
 
 
 # Forward dynamics on random states, 2 s of each integrator, a pushed 6 s walk: their bits.

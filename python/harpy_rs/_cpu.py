@@ -69,6 +69,8 @@ def load_core() -> None:
     wanted = os.environ.get(CPU_ENV, "")
     if wanted not in ("", "x86-64", "x86-64-v3"):
         raise ImportError(f"{CPU_ENV}={wanted!r}: expected 'x86-64' (the baseline build), 'x86-64-v3' or unset")
+    if "harpy_rs._core" in sys.modules:
+        return  # loaded already (importlib.reload of the package): an extension loads once
     if wanted == "x86-64":
         return
     why_not = v3_unavailable()
