@@ -48,6 +48,8 @@ fn main() {
         .and_then(|n| n.to_str())
         .expect("OUT_DIR lies in <profile>/build")
         .to_owned();
+    // The dev profile's folder is "debug".
+    let profile = if profile == "debug" { "dev".to_owned() } else { profile };
     let target_dir = manifest_dir.join("target").join("x86-64-v3");
     let mut flags = env::var("CARGO_ENCODED_RUSTFLAGS").unwrap_or_default();
     if !flags.is_empty() {
@@ -67,10 +69,13 @@ fn main() {
         .env(NESTED, "1")
         .env("CARGO_ENCODED_RUSTFLAGS", flags)
         .env_remove("RUSTFLAGS")
+        // Its output to stderr: cargo reads a build script's stdout for instructions.
+        .stdout(std::process::Stdio::from(std::io::stderr()))
         .status()
         .expect("running cargo for the x86-64-v3 build");
     assert!(status.success(), "the x86-64-v3 build of the extension failed");
-    let built = target_dir.join(&target).join(&profile).join("libharpy_rs.so");
+    let folder = if profile == "dev" { "debug" } else { profile.as_str() };
+    let built = target_dir.join(&target).join(folder).join("libharpy_rs.so");
     // Through a temporary and a rename: a running interpreter may hold the old file open.
     let tmp = dest.with_extension("so.tmp");
     std::fs::copy(&built, &tmp).expect("copying the x86-64-v3 extension");
