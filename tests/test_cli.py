@@ -137,7 +137,10 @@ def test_walk_on_the_lab_preset_walks_with_its_height_and_set_overrides_it(tmp_p
 
 
 def test_config_lists_every_setting_as_toml_that_walk_reads_back(tmp_path, capsys) -> None:
-    import tomllib
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10: the package's dependency tomli
+        import tomli as tomllib
 
     assert cli.main(["config"]) == 0
     text = capsys.readouterr().out
