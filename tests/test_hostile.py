@@ -15,6 +15,7 @@ One section per class of the issue (docs/reliability.md states the promises):
 
 from __future__ import annotations
 
+import gc
 import importlib.util
 import json
 import math
@@ -24,6 +25,7 @@ import subprocess
 import sys
 import textwrap
 import threading
+import warnings
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -677,9 +679,14 @@ def test_corrupt_truncated_and_foreign_result_files_are_named(tmp_path: Path) ->
         z.writestr("meta.npy", b"\x93NUMPY garbage")
     np.savez(tmp_path / "newer.npz", meta=np.array(json.dumps({"format": "harpy-rs walk result 999"})))
     names = [*cases, "foreign.npz", "array.npy", "badmeta.npz", "newer.npz", "missing.npz"]
-    for name in names:
-        message = raises(hr.InvalidInputError, lambda n=name: hr.WalkResult.load(tmp_path / n), name)
-        assert "allow_pickle" not in message and "Traceback" not in message
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ResourceWarning)
+        for name in names:
+            message = raises(hr.InvalidInputError, lambda n=name: hr.WalkResult.load(tmp_path / n), name)
+            assert "allow_pickle" not in message and "Traceback" not in message
+        gc.collect()
+    # No refused file is left open (numpy's np.load(path) leaks its file on a corrupt archive).
+    assert [str(w.message) for w in caught if issubclass(w.category, ResourceWarning)] == []
 
 
 def test_corrupt_and_foreign_sweep_files_are_named(tmp_path: Path) -> None:

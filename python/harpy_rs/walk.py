@@ -269,7 +269,9 @@ class WalkResult(_core.WalkRecord):
                     else "a file that is not a zip archive (truncated, or of another format)"
                 )
                 raise _core.InvalidInputError(f"{source}: expected a harpy-rs walk result (.npz), got {what}")
-            with np.load(path, allow_pickle=False) as z:
+            # The file opened here, not by np.load: numpy hands its own file to the archive
+            # reader before that can fail, and a corrupt archive then leaves it open.
+            with open(path, "rb") as f, np.load(f, allow_pickle=False) as z:
                 if "meta" not in z.files:
                     raise _core.InvalidInputError(
                         f"{source}: expected a harpy-rs walk result (.npz with meta), got none"
