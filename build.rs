@@ -40,7 +40,7 @@ fn main() {
     let target = env::var("TARGET").expect("cargo sets TARGET");
     // OUT_DIR is <target dir>/[<triple>/]<profile>/build/<package>-<hash>/out: the profile is
     // the folder above "build" (build scripts are told only "debug" or "release").
-    let profile = out_dir
+    let folder = out_dir
         .ancestors()
         .find(|p| p.file_name().is_some_and(|n| n == "build"))
         .and_then(|build| build.parent())
@@ -48,8 +48,8 @@ fn main() {
         .and_then(|n| n.to_str())
         .expect("OUT_DIR lies in <profile>/build")
         .to_owned();
-    // The dev profile's folder is "debug".
-    let profile = if profile == "debug" { "dev".to_owned() } else { profile };
+    // The dev profile's folder is "debug"; every other profile's folder is its name.
+    let profile = if folder == "debug" { "dev" } else { folder.as_str() };
     let target_dir = manifest_dir.join("target").join("x86-64-v3");
     let mut flags = env::var("CARGO_ENCODED_RUSTFLAGS").unwrap_or_default();
     if !flags.is_empty() {
@@ -60,7 +60,7 @@ fn main() {
     let status = Command::new(cargo)
         // Only the cdylib, as maturin builds it: with the rlib beside it in one rustc run the
         // profile's fat LTO is not applied (measured: the walk 6 %, a step 12 % slower).
-        .args(["rustc", "--lib", "--crate-type", "cdylib", "--features", "python", "--profile", &profile])
+        .args(["rustc", "--lib", "--crate-type", "cdylib", "--features", "python", "--profile", profile])
         .args(["--target", &target])
         .arg("--manifest-path")
         .arg(manifest_dir.join("Cargo.toml"))
@@ -74,8 +74,7 @@ fn main() {
         .status()
         .expect("running cargo for the x86-64-v3 build");
     assert!(status.success(), "the x86-64-v3 build of the extension failed");
-    let folder = if profile == "dev" { "debug" } else { profile.as_str() };
-    let built = target_dir.join(&target).join(folder).join("libharpy_rs.so");
+    let built = target_dir.join(&target).join(&folder).join("libharpy_rs.so");
     // Through a temporary and a rename: a running interpreter may hold the old file open.
     let tmp = dest.with_extension("so.tmp");
     std::fs::copy(&built, &tmp).expect("copying the x86-64-v3 extension");

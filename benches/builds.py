@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|" + "---|" * len(labels))
     for key, what in CASES.items():
         pick = max if key in RATES else min
-        best = [pick(float(r[key]) for r in runs[lb]) for lb in labels]  # type: ignore[arg-type]
+        best = [pick(float(r[key]) for r in runs[lb]) for lb in labels]
         digits = 0 if key in RATES else (1 if key == "capture_point" else 3)
         print(f"| {what} | " + " | ".join(f"{b:.{digits}f}" for b in best) + " |")
     print(
